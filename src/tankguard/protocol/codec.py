@@ -1,0 +1,111 @@
+"""CDR encoding of tankguard_msgs through one rosbags typestore, built once at import.
+
+The typed dataclasses of ``messages`` are registered as the typestore's classes, so decoding
+builds them directly and encoding reads their attributes: no conversion step in the 1 kHz loop.
+"""
+
+from __future__ import annotations
+
+import struct
+from functools import cache
+from importlib import resources
+from typing import Final, TypeVar
+
+from rosbags.serde import SerdeError
+from rosbags.typesys import Stores, get_typestore
+from rosbags.typesys.msg import get_types_from_msg
+
+from tankguard.protocol import messages
+from tankguard.protocol.errors import DecodeError
+
+__all__ = [
+    "MESSAGE_CLASSES",
+    "PACKAGE",
+    "decode",
+    "encode",
+    "message_definition",
+    "schema_text",
+    "typename_of",
+]
+
+PACKAGE: Final = "tankguard_msgs"
+
+# Dependencies before the messages that use them.
+MESSAGE_CLASSES: Final[tuple[type, ...]] = (
+    messages.Errors,
+    messages.RobotState,
+    messages.TorqueCommand,
+    messages.CollisionBehavior,
+    messages.ServiceReply,
+    messages.SimGroundTruth,
+    messages.CommandError,
+)
+
+M = TypeVar("M")
+
+
+def typename_of(cls: type) -> str:
+    """The ROS 2 type name of a message class, e.g. 'tankguard_msgs/msg/RobotState'."""
+    name: str = cls.__msgtype__  # type: ignore[attr-defined]
+    return name
+
+
+def message_definition(typename: str) -> str:
+    """The .msg text of one type, as shipped in the package."""
+    short = typename.rsplit("/", 1)[-1]
+    root = resources.files("tankguard.protocol") / "msg" / PACKAGE / "msg"
+    return (root / f"{short}.msg").read_text(encoding="utf-8")
+
+
+def _dependencies(typename: str) -> list[str]:
+    """Types used by typename's fields, depth first, each once."""
+    order: list[str] = []
+    for line in message_definition(typename).splitlines():
+        words = line.split("#", 1)[0].split()
+        if len(words) < 2 or "=" in words[1]:
+            continue
+        base = words[0].split("[", 1)[0]
+        if base[:1].isupper() and "/" not in base:
+            dep = f"{PACKAGE}/msg/{base}"
+            for sub in [*_dependencies(dep), dep]:
+                if sub not in order:
+                    order.append(sub)
+    return order
+
+
+@cache
+def schema_text(typename: str) -> str:
+    """The ros2msg schema of an MCAP channel: the type's text, then each dependency's."""
+    parts = [message_definition(typename)]
+    for dep in _dependencies(typename):
+        parts.append("=" * 80 + f"\nMSG: {dep}\n" + message_definition(dep))
+    return "\n".join(parts)
+
+
+def _build_typestore():  # type: ignore[no-untyped-def]
+    store = get_typestore(Stores.EMPTY)
+    for cls in MESSAGE_CLASSES:
+        name = typename_of(cls)
+        store.register(get_types_from_msg(message_definition(name), name))
+        store.types[name] = cls
+    return store
+
+
+_TYPESTORE: Final = _build_typestore()
+
+
+def encode(message: object) -> bytes:
+    """The CDR bytes (little endian, with encapsulation header) of a message dataclass."""
+    return bytes(_TYPESTORE.serialize_cdr(message, message.__msgtype__))  # type: ignore[attr-defined]
+
+
+def decode(payload: bytes | bytearray | memoryview, cls: type[M]) -> M:
+    """Decode CDR bytes as cls; raises DecodeError naming the type on any malformed payload."""
+    name = typename_of(cls)
+    try:
+        message = _TYPESTORE.deserialize_cdr(payload, name)
+    except (SerdeError, struct.error, ValueError, IndexError, UnicodeDecodeError) as exc:
+        raise DecodeError(f"payload of {len(payload)} bytes is not a {name}: {exc}") from exc
+    if not isinstance(message, cls):
+        raise DecodeError(f"payload decoded as {type(message).__name__}, expected {name}")
+    return message
