@@ -14,6 +14,7 @@ from typing import Final, TypeVar
 from rosbags.serde import SerdeError
 from rosbags.typesys import Stores, get_typestore
 from rosbags.typesys.msg import get_types_from_msg
+from rosbags.typesys.store import Typestore
 
 from tankguard.protocol import messages
 from tankguard.protocol.errors import DecodeError
@@ -82,7 +83,7 @@ def schema_text(typename: str) -> str:
     return "\n".join(parts)
 
 
-def _build_typestore():  # type: ignore[no-untyped-def]
+def _build_typestore() -> Typestore:
     store = get_typestore(Stores.EMPTY)
     for cls in MESSAGE_CLASSES:
         name = typename_of(cls)
@@ -99,7 +100,7 @@ def encode(message: object) -> bytes:
     return bytes(_TYPESTORE.serialize_cdr(message, message.__msgtype__))  # type: ignore[attr-defined]
 
 
-def decode(payload: bytes | bytearray | memoryview, cls: type[M]) -> M:
+def decode(payload: bytes | memoryview, cls: type[M]) -> M:
     """Decode CDR bytes as cls; raises DecodeError naming the type on any malformed payload."""
     name = typename_of(cls)
     try:

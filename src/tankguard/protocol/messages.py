@@ -18,10 +18,10 @@ from tankguard.protocol.robot import NUM_JOINTS, Vector
 __all__ = [
     "ERROR_NAMES",
     "CollisionBehavior",
+    "CommandError",
     "Errors",
     "RobotMode",
     "RobotState",
-    "CommandError",
     "ServiceReply",
     "SimGroundTruth",
     "TorqueCommand",

@@ -1,0 +1,68 @@
+"""Every zenoh key expression of tankguard, in one place.
+
+All keys of one robot live under ``tankguard/<robot>/``, so several robots share one zenoh
+network and a recorder can take ``tankguard/**``. The simulator's ground truth lives under
+``tankguard/<robot>/sim/``, a prefix no controller subscribes to.
+"""
+
+from __future__ import annotations
+
+import re
+from typing import Final
+
+from tankguard.protocol.errors import ConfigError
+
+__all__ = [
+    "ALL",
+    "ROOT",
+    "RobotKeys",
+    "validate_robot_name",
+]
+
+ROOT: Final = "tankguard"
+ALL: Final = f"{ROOT}/**"
+
+_NAME = re.compile(r"[A-Za-z0-9_\-]+")
+
+
+def validate_robot_name(name: str) -> str:
+    """A robot name is one key chunk: letters, digits, '_' and '-'."""
+    if not _NAME.fullmatch(name):
+        raise ConfigError(
+            f"robot name {name!r} is not valid: use letters, digits, '_' and '-' (e.g. 'panda')"
+        )
+    return name
+
+
+class RobotKeys:
+    """The key expressions of one robot."""
+
+    __slots__ = (
+        "alive_prefix",
+        "all",
+        "automatic_error_recovery",
+        "command",
+        "command_error",
+        "name",
+        "set_collision_behavior",
+        "sim_ground_truth",
+        "sim_prefix",
+        "state",
+    )
+
+    def __init__(self, robot: str) -> None:
+        self.name = validate_robot_name(robot)
+        base = f"{ROOT}/{robot}"
+        self.all = f"{base}/**"
+        self.state = f"{base}/state"
+        self.command = f"{base}/command"
+        self.command_error = f"{base}/events/command_error"
+        self.set_collision_behavior = f"{base}/srv/set_collision_behavior"
+        self.automatic_error_recovery = f"{base}/srv/automatic_error_recovery"
+        self.sim_prefix = f"{base}/sim"
+        self.sim_ground_truth = f"{base}/sim/ground_truth"
+        self.alive_prefix = f"{base}/alive"
+
+    def alive(self, service: str) -> str:
+        """The liveliness token of one service of this robot."""
+        return f"{self.alive_prefix}/{validate_robot_name(service)}"
