@@ -1,0 +1,3 @@
+"""Offline tools over recordings: summaries, metrics, figures."""
+
+__all__: list[str] = []

@@ -1,0 +1,76 @@
+"""`tankguard bench loop`: the 1 kHz loop's throughput and timing, measured side by side.
+
+- batch_ticks_per_s: the emulated robot and the hold law in one process, no transport.
+- lockstep_ticks_per_s, rtt_p50_us, rtt_p99_us: robot-server, controller and recorder as three
+  processes over loopback zenoh, as `tankguard up` runs them; the server measures the round
+  trip from publishing a state to receiving its command.
+- realtime_on_time_fraction: the same stack in real-time mode (1 ms wall-clock period): the
+  fraction of ticks whose command arrived before the next tick.
+Each figure is the median of its repetitions.
+"""
+
+from __future__ import annotations
+
+import json
+import statistics
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+from tankguard.control.joint_impedance import HoldPose
+from tankguard.protocol.messages import TorqueCommand
+from tankguard.protocol.transport import free_loopback_endpoint
+from tankguard.services import launcher
+from tankguard.sim_robot import SimConfig, SimRobot
+
+__all__ = ["batch_ticks_per_s", "run", "stack_stats"]
+
+
+def batch_ticks_per_s(ticks: int = 5000, repeats: int = 3) -> float:
+    """Median steps per second of SimRobot + HoldPose in one process."""
+    rates = []
+    for _ in range(repeats):
+        robot = SimRobot(SimConfig(seed=0))
+        law = HoldPose()
+        state = robot.state
+        start = time.perf_counter()
+        for _ in range(ticks):
+            state = robot.step(TorqueCommand(seq=state.seq, tau_d=law.tick(state)))
+        rates.append(ticks / (time.perf_counter() - start))
+    return statistics.median(rates)
+
+
+def stack_stats(mode: str, ticks: int) -> dict[str, Any]:
+    """Run the three-process stack for ticks and return the robot-server's timing figures."""
+    with tempfile.TemporaryDirectory() as tmp:
+        stats = Path(tmp) / "stats.json"
+        config = launcher.StackConfig(
+            mode=mode,
+            ticks=ticks,
+            output=Path(tmp) / "bench.mcap",
+            endpoint=free_loopback_endpoint(),
+            stats_file=stats,
+        )
+        code = launcher.main(config)
+        if code != 0:
+            raise RuntimeError(f"the {mode} stack ended with exit code {code}")
+        figures: dict[str, Any] = json.loads(stats.read_text(encoding="utf-8"))
+    return figures
+
+
+def run(realtime_seconds: float = 60.0, lockstep_ticks: int = 10_000) -> dict[str, Any]:
+    """All figures of this benchmark as one flat dict."""
+    lockstep = [stack_stats("lockstep", lockstep_ticks) for _ in range(3)]
+    realtime = stack_stats("realtime", int(realtime_seconds * 1000))
+    return {
+        "lockstep_ticks_per_s": round(statistics.median(r["ticks_per_s"] for r in lockstep), 1),
+        "batch_ticks_per_s": round(batch_ticks_per_s(), 1),
+        "realtime_on_time_fraction": realtime["on_time_fraction"],
+        "realtime_ticks": realtime["ticks"],
+        "realtime_overruns": realtime["overruns"],
+        "rtt_p50_us": round(statistics.median(r["rtt_p50_us"] for r in lockstep), 1),
+        "rtt_p99_us": round(statistics.median(r["rtt_p99_us"] for r in lockstep), 1),
+        "lockstep_runs": len(lockstep),
+        "lockstep_ticks": lockstep_ticks,
+    }

@@ -1,0 +1,186 @@
+"""`tankguard`: one console script for every service and tool.
+
+Each subcommand builds its service's typed config (defaults, then the TOML file's table, then
+the flags) and calls the service's main(config). Errors of ours end with one line naming the
+error, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+from tankguard.protocol.transport import Role, TransportConfig
+from tankguard.services import controller, launcher, recorder, robot_server, tools
+from tankguard.services.config_file import load_table, reject_unknown
+from tankguard.services.runtime import EXPECTED_ERRORS, report_error
+from tankguard.sim_robot import SimConfig
+
+__all__ = ["build_parser", "main"]
+
+_ZENOH_KEYS = {"config_file", "connect", "listen"}
+
+
+def _add_common(parser: argparse.ArgumentParser, *, robot: bool = True) -> None:
+    parser.add_argument("--config", type=Path, help="tankguard TOML file (one table per service)")
+    if robot:
+        parser.add_argument("--robot", help="robot name in the key space (default: panda)")
+    zenoh = parser.add_argument_group("zenoh")
+    zenoh.add_argument("--zenoh-config", type=Path, help="zenoh JSON5 configuration file")
+    zenoh.add_argument("--connect", action="append", default=[], help="endpoint to connect to")
+    zenoh.add_argument("--listen", action="append", default=[], help="endpoint to listen on")
+
+
+def _transport(args: argparse.Namespace, role: Role) -> TransportConfig:
+    table = load_table(args.config, "zenoh")
+    reject_unknown(table, _ZENOH_KEYS, "zenoh")
+    config_file = args.zenoh_config
+    if config_file is None and "config_file" in table:
+        config_file = Path(table["config_file"])
+    return TransportConfig(
+        role=role,
+        connect=tuple(args.connect or table.get("connect", ())),
+        listen=tuple(args.listen or table.get("listen", ())),
+        config_file=config_file,
+    )
+
+
+def _settings(
+    cls: type, args: argparse.Namespace, table_name: str, flags: dict[str, Any], nested: set[str]
+) -> dict[str, Any]:
+    """Defaults < the TOML table < the flags that were given; nested tables are left out."""
+    table = load_table(args.config, table_name)
+    fields = {f.name for f in dataclasses.fields(cls)} - {"transport"}
+    reject_unknown(table, fields, table_name)
+    values = {k: v for k, v in table.items() if k not in nested}
+    values.update({k: v for k, v in flags.items() if v is not None})
+    return values
+
+
+def _robot_server(args: argparse.Namespace) -> int:
+    table = load_table(args.config, "robot_server")
+    sim_table = dict(table.get("sim", {}))
+    if args.seed is not None:
+        sim_table["seed"] = args.seed
+    values = _settings(
+        robot_server.RobotServerConfig,
+        args,
+        "robot_server",
+        {
+            "robot": args.robot,
+            "mode": args.mode,
+            "ticks": args.ticks,
+            "stats_file": args.stats,
+            "await_services": tuple(args.await_.split(",")) if args.await_ is not None else None,
+        },
+        nested={"sim"},
+    )
+    if "mode" in values:
+        values["mode"] = robot_server.TimingMode(values["mode"])
+    if "await_services" in values:
+        values["await_services"] = tuple(s for s in values["await_services"] if s)
+    if "stats_file" in values:
+        values["stats_file"] = Path(values["stats_file"])
+    config = robot_server.RobotServerConfig(
+        **values, sim=SimConfig.from_mapping(sim_table), transport=_transport(args, Role.HUB)
+    )
+    return robot_server.main(config)
+
+
+def _controller(args: argparse.Namespace) -> int:
+    values = _settings(
+        controller.ControllerConfig,
+        args,
+        "controller",
+        {"robot": args.robot, "law": args.law},
+        nested=set(),
+    )
+    config = controller.ControllerConfig(**values, transport=_transport(args, Role.CLIENT))
+    return controller.main(config)
+
+
+def _recorder(args: argparse.Namespace) -> int:
+    values = _settings(
+        recorder.RecorderConfig,
+        args,
+        "recorder",
+        {"robot": args.robot, "output": args.output, "overwrite": args.overwrite or None},
+        nested=set(),
+    )
+    if "output" in values:
+        values["output"] = Path(values["output"])
+    config = recorder.RecorderConfig(**values, transport=_transport(args, Role.CLIENT))
+    return recorder.main(config)
+
+
+def _up(args: argparse.Namespace) -> int:
+    config = launcher.StackConfig(
+        robot=args.robot or "panda",
+        mode=args.mode or "lockstep",
+        ticks=args.ticks,
+        output=args.output,
+        endpoint=args.endpoint,
+        config_file=args.config,
+        overwrite=args.overwrite,
+    )
+    return launcher.main(config)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of every subcommand."""
+    parser = argparse.ArgumentParser(prog="tankguard", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    p = sub.add_parser("robot-server", help="the emulated Franka robot (the zenoh hub)")
+    _add_common(p)
+    p.add_argument("--mode", choices=[m.value for m in robot_server.TimingMode])
+    p.add_argument("--ticks", type=int, help="end after this many commands")
+    p.add_argument("--seed", type=int, help="the sim's noise seed")
+    p.add_argument("--await", dest="await_", help="services to wait for, comma-separated")
+    p.add_argument("--stats", type=Path, help="write timing figures (JSON) here at the end")
+    p.set_defaults(run=_robot_server)
+
+    p = sub.add_parser("controller", help="the 1 kHz controller")
+    _add_common(p)
+    p.add_argument("--law", choices=sorted(controller.CONTROL_LAWS))
+    p.set_defaults(run=_controller)
+
+    p = sub.add_parser("recorder", help="record tankguard/** to MCAP")
+    _add_common(p)
+    p.add_argument("--output", "-o", type=Path)
+    p.add_argument("--overwrite", action="store_true", help="replace an existing file")
+    p.set_defaults(run=_recorder)
+
+    p = sub.add_parser("up", help="robot-server, controller and recorder as processes")
+    p.add_argument("--config", type=Path, help="tankguard TOML file handed to every service")
+    p.add_argument("--robot")
+    p.add_argument("--mode", choices=[m.value for m in robot_server.TimingMode])
+    p.add_argument("--ticks", type=int, help="end the run after this many ticks")
+    p.add_argument("--output", "-o", type=Path, default=Path("recordings/run.mcap"))
+    p.add_argument("--overwrite", action="store_true", help="replace an existing recording")
+    p.add_argument("--endpoint", default=launcher.StackConfig.endpoint, help="the hub's endpoint")
+    p.set_defaults(run=_up)
+
+    tools.add_parsers(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """The console script: parse, run, and turn our errors into one line and exit code 1."""
+    args = build_parser().parse_args(argv)
+    run: Callable[[argparse.Namespace], int] = args.run
+    try:
+        return run(args)
+    except EXPECTED_ERRORS as exc:
+        report_error(f"tankguard {args.command}", exc)
+        return 1
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

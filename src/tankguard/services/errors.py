@@ -1,0 +1,17 @@
+"""The services package's exceptions."""
+
+from __future__ import annotations
+
+__all__ = ["LaunchError", "ServiceConfigError", "ServiceError"]
+
+
+class ServiceError(Exception):
+    """Root of every error raised by tankguard.services."""
+
+
+class ServiceConfigError(ServiceError):
+    """A service configuration value is wrong; the message names the key and what was valid."""
+
+
+class LaunchError(ServiceError):
+    """A service of a launched stack did not come up or died."""

@@ -1,0 +1,170 @@
+"""`tankguard up`: robot-server, controller and recorder as separate processes.
+
+The launcher starts each service, waits until each has declared its liveliness token, and
+watches them. A clean end of the robot-server (its tick budget spent) or SIGINT/SIGTERM stops
+the others in order, the recorder last so that it keeps every message; any other death stops
+all with a message that names the service.
+"""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import sys
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from types import FrameType
+from typing import Final
+
+import zenoh
+
+from tankguard.protocol.keys import RobotKeys
+from tankguard.protocol.transport import DEFAULT_ENDPOINT, Role, TransportConfig, open_session
+from tankguard.services.errors import LaunchError
+
+__all__ = ["ServiceSpec", "StackConfig", "main", "stack_services"]
+
+_START_TIMEOUT_S: Final = 60.0
+_STOP_TIMEOUT_S: Final = 10.0
+
+
+@dataclass(frozen=True)
+class ServiceSpec:
+    """One service process: its name and its command-line arguments after `tankguard`."""
+
+    name: str
+    args: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class StackConfig:
+    """What `tankguard up` runs.
+
+    ticks: robot ticks before the robot-server ends the run (None: until stopped).
+    stats_file: where the robot-server writes its timing figures (JSON).
+    config_file: a TOML file handed to every service (its [robot_server], [controller] and
+    [recorder] tables).
+    """
+
+    robot: str = "panda"
+    mode: str = "lockstep"
+    ticks: int | None = None
+    output: Path = Path("recordings/run.mcap")
+    endpoint: str = DEFAULT_ENDPOINT
+    config_file: Path | None = None
+    overwrite: bool = False
+    stats_file: Path | None = None
+
+
+def stack_services(config: StackConfig) -> tuple[ServiceSpec, ...]:
+    """The three services, the robot-server (the zenoh hub) first."""
+    common: tuple[str, ...] = ("--robot", config.robot)
+    if config.config_file is not None:
+        common = (*common, "--config", str(config.config_file))
+    server = [*common, "--mode", config.mode, "--listen", config.endpoint]
+    server += ["--await", "controller,recorder"]
+    if config.ticks is not None:
+        server += ["--ticks", str(config.ticks)]
+    if config.stats_file is not None:
+        server += ["--stats", str(config.stats_file)]
+    client = (*common, "--connect", config.endpoint)
+    record = ["--output", str(config.output), *(["--overwrite"] if config.overwrite else [])]
+    return (
+        ServiceSpec("robot-server", ("robot-server", *server)),
+        ServiceSpec("recorder", ("recorder", *client, *record)),
+        ServiceSpec("controller", ("controller", *client)),
+    )
+
+
+class _Stack:
+    def __init__(self, config: StackConfig) -> None:
+        self.config = config
+        self.keys = RobotKeys(config.robot)
+        self.processes: dict[str, subprocess.Popen[bytes]] = {}
+        self.stop = threading.Event()
+
+    def start(self, spec: ServiceSpec) -> None:
+        # A session of its own: Ctrl-C reaches the launcher only, which then stops in order.
+        command = [sys.executable, "-m", "tankguard.services.cli", *spec.args]
+        self.processes[spec.name] = subprocess.Popen(command, start_new_session=True)
+
+    def dead(self) -> tuple[str, int] | None:
+        for name, process in self.processes.items():
+            code = process.poll()
+            if code is not None:
+                return name, code
+        return None
+
+    def wait_alive(self, session: zenoh.Session, names: list[str]) -> None:
+        tokens = session.liveliness().declare_subscriber(
+            f"{self.keys.alive_prefix}/*", zenoh.handlers.FifoChannel(64), history=True
+        )
+        missing = set(names)
+        deadline = time.monotonic() + _START_TIMEOUT_S
+        while missing:
+            if (dead := self.dead()) is not None:
+                raise LaunchError(f"{dead[0]} exited with code {dead[1]} while starting")
+            if time.monotonic() > deadline:
+                raise LaunchError(f"not alive after {_START_TIMEOUT_S:.0f} s: {sorted(missing)}")
+            if self.stop.is_set():
+                return
+            sample = tokens.handler.try_recv()
+            if sample is None:
+                time.sleep(0.02)
+            elif sample.kind == zenoh.SampleKind.PUT:
+                missing.discard(str(sample.key_expr).rsplit("/", 1)[-1])
+        tokens.undeclare()
+
+    def stop_all(self) -> None:
+        """SIGTERM in start order (the recorder after the robot and controller), then wait."""
+        order = ["robot-server", "controller", "recorder"]
+        for name in sorted(self.processes, key=order.index):
+            process = self.processes[name]
+            if process.poll() is None:
+                process.send_signal(signal.SIGTERM)
+                try:
+                    process.wait(timeout=_STOP_TIMEOUT_S)
+                except subprocess.TimeoutExpired:
+                    print(f"up: {name} did not stop in {_STOP_TIMEOUT_S:.0f} s; killing it",
+                          file=sys.stderr)
+                    process.kill()
+                    process.wait()
+
+
+def main(config: StackConfig) -> int:
+    """Run the stack until the robot-server ends, a service dies or a signal; the exit code."""
+    stack = _Stack(config)
+    config.output.parent.mkdir(parents=True, exist_ok=True)
+
+    def on_signal(signum: int, frame: FrameType | None) -> None:
+        stack.stop.set()
+
+    previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
+    specs = stack_services(config)
+    try:
+        stack.start(specs[0])
+        watcher = TransportConfig(role=Role.CLIENT, connect=(config.endpoint,))
+        with open_session(watcher) as session:
+            for spec in specs[1:]:
+                stack.start(spec)
+            stack.wait_alive(session, [spec.name for spec in specs])
+        if not stack.stop.is_set():
+            print(f"up: {', '.join(s.name for s in specs)} alive", file=sys.stderr, flush=True)
+        while not stack.stop.wait(0.1):
+            dead = stack.dead()
+            if dead is None:
+                continue
+            name, code = dead
+            if name == "robot-server" and code == 0:
+                break
+            raise LaunchError(f"{name} died with exit code {code}; stopping the stack")
+        return 0
+    except LaunchError as exc:
+        print(f"up: {exc}", file=sys.stderr, flush=True)
+        return 1
+    finally:
+        stack.stop_all()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)

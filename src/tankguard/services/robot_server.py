@@ -1,0 +1,318 @@
+"""The robot-server: the FCI of an emulated (or, later, a real) Panda over zenoh.
+
+Lock-step (default): state k is published, and the robot steps only once the command answering
+k has arrived; deterministic and faster than real time. Real time: a 1 ms wall-clock period; a
+command that has not arrived by the next tick is a lost packet, exactly as FCI treats it.
+Malformed, mistyped and stale commands are refused with a CommandError and never applied.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import json
+import sys
+import threading
+import time
+from array import array
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from enum import StrEnum
+from pathlib import Path
+from typing import Final
+
+import numpy as np
+import zenoh
+
+from tankguard.protocol.codec import decode, encode, typename_of
+from tankguard.protocol.errors import DecodeError
+from tankguard.protocol.messages import (
+    CollisionBehavior,
+    CommandError,
+    RobotState,
+    ServiceReply,
+    SimGroundTruth,
+    TorqueCommand,
+)
+from tankguard.protocol.robot import CONTROL_PERIOD_NS
+from tankguard.protocol.transport import (
+    Role,
+    TransportConfig,
+    TypedPublisher,
+    encoding_for,
+    typename_from_encoding,
+)
+from tankguard.services.backend import GroundTruthSource, RobotBackend
+from tankguard.services.errors import ServiceConfigError
+from tankguard.services.runtime import ServiceRuntime
+from tankguard.services.sim_backend import SimBackend
+from tankguard.sim_robot import SimConfig
+
+__all__ = ["BACKENDS", "RobotServer", "RobotServerConfig", "TimingMode", "main"]
+
+SERVICE = "robot-server"
+_TORQUE_COMMAND: Final = typename_of(TorqueCommand)
+_SPIN_NS: Final = 150_000  # wake this early from sleep, then spin to the tick boundary
+
+
+class TimingMode(StrEnum):
+    """lockstep: wait for each command; realtime: a 1 ms wall-clock period."""
+
+    LOCKSTEP = "lockstep"
+    REALTIME = "realtime"
+
+
+@dataclass(frozen=True)
+class RobotServerConfig:
+    """The robot-server's settings.
+
+    ticks: commands to apply before the server ends the run (None: run until stopped).
+    await_services: liveliness tokens to wait for before the first state is published, so
+        that no subscriber misses tick 0.
+    stats_file: where to write timing figures (JSON) at the end, if given.
+    """
+
+    robot: str = "panda"
+    mode: TimingMode = TimingMode.LOCKSTEP
+    backend: str = "sim"
+    ticks: int | None = None
+    await_services: tuple[str, ...] = ("controller",)
+    stats_file: Path | None = None
+    sim: SimConfig = field(default_factory=SimConfig)
+    transport: TransportConfig = field(default_factory=lambda: TransportConfig(role=Role.HUB))
+
+    def __post_init__(self) -> None:
+        if self.backend not in BACKENDS:
+            raise ServiceConfigError(
+                f"robot_server.backend {self.backend!r} is not known: valid are {sorted(BACKENDS)}"
+            )
+        if self.ticks is not None and self.ticks < 1:
+            raise ServiceConfigError(f"robot_server.ticks must be >= 1, got {self.ticks}")
+
+
+# The plants a robot-server can drive, by name.
+BACKENDS: dict[str, Callable[[RobotServerConfig], RobotBackend]] = {
+    "sim": lambda config: SimBackend(config.sim),
+}
+
+
+class _Stats:
+    """Per-run timing: round trips (lock-step), commands on time (real time), overruns."""
+
+    def __init__(self) -> None:
+        self.rtt_ns = array("q")
+        self.ticks = 0
+        self.on_time = 0
+        self.overruns = 0
+        self.started_ns = time.perf_counter_ns()
+
+    def summary(self, mode: TimingMode) -> dict[str, object]:
+        elapsed = max(time.perf_counter_ns() - self.started_ns, 1)
+        rtt = np.frombuffer(self.rtt_ns, dtype=np.int64) / 1e3 if len(self.rtt_ns) else None
+        return {
+            "mode": str(mode),
+            "ticks": self.ticks,
+            "ticks_per_s": self.ticks / (elapsed / 1e9),
+            "on_time_fraction": self.on_time / self.ticks if self.ticks else 0.0,
+            "overruns": self.overruns,
+            "rtt_p50_us": float(np.percentile(rtt, 50)) if rtt is not None else None,
+            "rtt_p99_us": float(np.percentile(rtt, 99)) if rtt is not None else None,
+        }
+
+
+def _fine_timer_slack() -> None:
+    """Ask Linux for 1 ns timer slack so that sleeps end within microseconds of their target."""
+    with contextlib.suppress(OSError, AttributeError):
+        ctypes.CDLL(None).prctl(29, 1, 0, 0, 0)  # PR_SET_TIMERSLACK
+
+
+def _sleep_until(target_ns: int) -> None:
+    remaining = target_ns - time.perf_counter_ns()
+    if remaining > _SPIN_NS:
+        time.sleep((remaining - _SPIN_NS) / 1e9)
+    while time.perf_counter_ns() < target_ns:
+        pass
+
+
+class RobotServer:
+    """Publishes states, applies commands, answers the FCI queries."""
+
+    def __init__(
+        self, runtime: ServiceRuntime, backend: RobotBackend, config: RobotServerConfig
+    ) -> None:
+        self._runtime = runtime
+        self._backend = backend
+        self._config = config
+        self._lock = threading.Lock()  # queries act between ticks, never inside one
+        self.stats = _Stats()
+        self._refusals: dict[str, int] = {}
+        session, keys = runtime.session, runtime.keys
+        self._commands = session.declare_subscriber(
+            keys.command, zenoh.handlers.FifoChannel(4096)
+        )
+        self._states = TypedPublisher(session, keys.state, RobotState, realtime=True)
+        self._errors = TypedPublisher(session, keys.command_error, CommandError, realtime=False)
+        self._truth: TypedPublisher | None = None
+        self._truth_source: GroundTruthSource | None = None
+        if isinstance(backend, GroundTruthSource):
+            self._truth_source = backend
+            self._truth = TypedPublisher(
+                session, keys.sim_ground_truth, SimGroundTruth, realtime=False
+            )
+        self._queryables = [
+            session.declare_queryable(keys.set_collision_behavior, self._on_collision_behavior),
+            session.declare_queryable(keys.automatic_error_recovery, self._on_error_recovery),
+        ]
+
+    # --- queries (zenoh threads) -------------------------------------------------------------
+
+    def _reply(self, query: zenoh.Query, reply: ServiceReply) -> None:
+        query.reply(query.key_expr, encode(reply), encoding=encoding_for(ServiceReply))
+
+    def _on_collision_behavior(self, query: zenoh.Query) -> None:
+        payload = query.payload.to_bytes() if query.payload is not None else b""
+        try:
+            behavior = decode(payload, CollisionBehavior)
+            with self._lock:
+                self._backend.set_collision_behavior(behavior)
+        except (DecodeError, ValueError) as exc:
+            self._reply(query, ServiceReply(success=False, error=f"{type(exc).__name__}: {exc}"))
+            return
+        self._reply(query, ServiceReply(success=True))
+
+    def _on_error_recovery(self, query: zenoh.Query) -> None:
+        with self._lock:
+            self._backend.automatic_error_recovery()
+        self._reply(query, ServiceReply(success=True))
+
+    # --- the loop ----------------------------------------------------------------------------
+
+    def _refuse(self, seq: int, error: str, detail: str) -> None:
+        message = CommandError(seq=seq, time=self._backend.state.time, error=error, detail=detail)
+        self._errors.put(message)
+        count = self._refusals[error] = self._refusals.get(error, 0) + 1
+        if str(count).strip("0") == "1":  # the 1st, 10th, 100th...: every one is published
+            print(f"{SERVICE}: refused command #{count} of this kind: {error}: {detail}",
+                  file=sys.stderr, flush=True)
+
+    def _accept(self, sample: zenoh.Sample, expected_seq: int) -> TorqueCommand | None:
+        """The command if it is a TorqueCommand for this tick; otherwise refuse it, None."""
+        typename = typename_from_encoding(sample.encoding)
+        if typename is not None and typename != _TORQUE_COMMAND:
+            self._refuse(
+                expected_seq,
+                "WrongMessageTypeError",
+                f"a {typename} on the command key; expected {_TORQUE_COMMAND}",
+            )
+            return None
+        try:
+            command = decode(sample.payload.to_bytes(), TorqueCommand)
+        except DecodeError as exc:
+            self._refuse(expected_seq, "DecodeError", str(exc))
+            return None
+        if command.seq != expected_seq:
+            self._refuse(
+                command.seq,
+                "StaleCommandError",
+                f"command answers tick {command.seq}, the robot is at tick {expected_seq}",
+            )
+            return None
+        return command
+
+    def _step(self, command: TorqueCommand | None) -> RobotState:
+        with self._lock:
+            state, refusal = self._backend.step(command)
+            truth = self._truth_source.ground_truth() if self._truth_source else None
+        if refusal is not None:
+            self._refuse(state.seq - 1, refusal.error, refusal.detail)
+        self._publish(state, truth)
+        return state
+
+    def _publish(self, state: RobotState, truth: SimGroundTruth | None) -> None:
+        self._states.put(state)
+        if truth is not None and self._truth is not None:
+            self._truth.put(truth)
+
+    def _await_services(self) -> None:
+        wanted = set(self._config.await_services)
+        if not wanted:
+            return
+        tokens = self._runtime.session.liveliness().declare_subscriber(
+            f"{self._runtime.keys.alive_prefix}/*", zenoh.handlers.FifoChannel(64), history=True
+        )
+        while wanted and not self._runtime.stop.is_set():
+            sample = tokens.handler.try_recv()
+            if sample is None:
+                time.sleep(0.01)
+            elif sample.kind == zenoh.SampleKind.PUT:
+                wanted.discard(str(sample.key_expr).rsplit("/", 1)[-1])
+        tokens.undeclare()
+
+    def _done(self) -> bool:
+        ticks = self._config.ticks
+        return self._runtime.stop.is_set() or (ticks is not None and self.stats.ticks >= ticks)
+
+    def run(self) -> None:
+        """Wait for the awaited services, then tick until done or stopped."""
+        self._runtime.announce_alive()
+        self._await_services()
+        if self._runtime.stop.is_set():
+            return
+        with self._lock:
+            first = self._backend.state
+            truth = self._truth_source.ground_truth() if self._truth_source else None
+        self.stats = _Stats()
+        self._publish(first, truth)
+        if self._config.mode is TimingMode.LOCKSTEP:
+            self._run_lockstep(first)
+        else:
+            self._run_realtime(first)
+
+    def _run_lockstep(self, state: RobotState) -> None:
+        receive = self._commands.handler.recv
+        sent_ns = time.perf_counter_ns()
+        while not self._done():
+            command = self._accept(receive(), state.seq)
+            if command is None:
+                continue
+            self.stats.rtt_ns.append(time.perf_counter_ns() - sent_ns)
+            self.stats.ticks += 1
+            self.stats.on_time += 1
+            if self._done():
+                return  # the last command is counted; nobody would see the state it makes
+            state = self._step(command)
+            sent_ns = time.perf_counter_ns()
+
+    def _run_realtime(self, state: RobotState) -> None:
+        _fine_timer_slack()
+        poll = self._commands.handler.try_recv
+        next_ns = time.perf_counter_ns() + CONTROL_PERIOD_NS
+        while not self._done():
+            _sleep_until(next_ns)
+            if time.perf_counter_ns() - next_ns > CONTROL_PERIOD_NS // 2:
+                self.stats.overruns += 1
+            command: TorqueCommand | None = None
+            while (sample := poll()) is not None:
+                command = self._accept(sample, state.seq) or command
+            self.stats.ticks += 1
+            self.stats.on_time += command is not None
+            state = self._step(command)
+            next_ns += CONTROL_PERIOD_NS
+
+    def close(self) -> None:
+        """Write the stats file, if one was asked for."""
+        if self._config.stats_file is not None:
+            self._config.stats_file.write_text(
+                json.dumps(self.stats.summary(self._config.mode), indent=2) + "\n", encoding="utf-8"
+            )
+
+
+def main(config: RobotServerConfig) -> int:
+    """Run the robot-server until its ticks are spent or SIGINT/SIGTERM; the exit code."""
+    backend = BACKENDS[config.backend](config)
+    with ServiceRuntime(SERVICE, config.robot, config.transport) as runtime:
+        server = RobotServer(runtime, backend, config)
+        try:
+            return runtime.run(server.run)
+        finally:
+            server.close()

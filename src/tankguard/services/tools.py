@@ -1,0 +1,76 @@
+"""The tool subcommands: recover, info, demo and bench."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+from typing import Any
+
+from tankguard.analysis.summary import summarize
+from tankguard.bench import loop
+from tankguard.recording import recover
+from tankguard.services import launcher
+
+__all__ = ["add_parsers"]
+
+DEMO_TICKS = 5000
+DEMO_RECORDING = Path("recordings/demo.mcap")
+
+
+def _recover(args: argparse.Namespace) -> int:
+    output: Path = args.output or args.file.with_name(args.file.stem + ".recovered.mcap")
+    report = recover(args.file, output)
+    print(report)
+    return 0
+
+
+def _info(args: argparse.Namespace) -> int:
+    print("\n".join(summarize(args.file).lines()))
+    return 0
+
+
+def _demo(args: argparse.Namespace) -> int:
+    print(
+        f"demo: the robot-server, controller and recorder hold the start pose for "
+        f"{DEMO_TICKS / 1000:.0f} s of robot time (lock-step over zenoh on loopback)",
+        flush=True,
+    )
+    config = launcher.StackConfig(ticks=DEMO_TICKS, output=args.output, overwrite=True)
+    code = launcher.main(config)
+    if code != 0:
+        return code
+    print("\n".join(summarize(args.output).lines()))
+    return 0
+
+
+def _bench(args: argparse.Namespace) -> int:
+    figures: dict[str, Any] = loop.run(realtime_seconds=args.realtime_seconds)
+    if args.json:
+        print(json.dumps(figures))
+    else:
+        for key, value in figures.items():
+            print(f"{key:>28}: {value}")
+    return 0
+
+
+def add_parsers(sub: Any) -> None:
+    """Add the tool subcommands to the CLI's subparsers."""
+    p = sub.add_parser("recover", help="rebuild a valid MCAP from a truncated one")
+    p.add_argument("file", type=Path)
+    p.add_argument("--output", "-o", type=Path, help="default: FILE.recovered.mcap")
+    p.set_defaults(run=_recover)
+
+    p = sub.add_parser("info", help="what a recording holds")
+    p.add_argument("file", type=Path)
+    p.set_defaults(run=_info)
+
+    p = sub.add_parser("demo", help="run the stack for a few seconds and summarise the recording")
+    p.add_argument("--output", "-o", type=Path, default=DEMO_RECORDING)
+    p.set_defaults(run=_demo)
+
+    p = sub.add_parser("bench", help="benchmarks that print their figures")
+    p.add_argument("which", choices=["loop"])
+    p.add_argument("--json", action="store_true", help="one JSON object on stdout")
+    p.add_argument("--realtime-seconds", type=float, default=60.0)
+    p.set_defaults(run=_bench)

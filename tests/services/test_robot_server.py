@@ -1,0 +1,185 @@
+"""The robot-server over real zenoh, with this test as its controller: FCI's answers to faults."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+import zenoh
+
+from tankguard.protocol.codec import decode, encode
+from tankguard.protocol.keys import RobotKeys
+from tankguard.protocol.messages import (
+    CollisionBehavior,
+    CommandError,
+    RobotMode,
+    RobotState,
+    ServiceReply,
+    TorqueCommand,
+)
+from tankguard.protocol.transport import encoding_for
+
+from .conftest import WAIT_S, client, receive, service
+
+KEYS = RobotKeys("panda")
+ZERO = np.zeros(7)
+
+
+@dataclass
+class FakeController:
+    """The test plays the controller: it sees states and errors and sends what it likes."""
+
+    session: zenoh.Session
+    states: zenoh.Subscriber[zenoh.Handler[zenoh.Sample]]
+    errors: zenoh.Subscriber[zenoh.Handler[zenoh.Sample]]
+    commands: zenoh.Publisher
+
+    def send(self, seq: int, tau: np.ndarray = ZERO) -> None:
+        self.commands.put(encode(TorqueCommand(seq=seq, tau_d=tau)))
+
+    def state(self) -> RobotState:
+        return receive(self.states, RobotState)
+
+    def error(self) -> CommandError:
+        return receive(self.errors, CommandError)
+
+    def query(self, key: str, payload: bytes = b"") -> ServiceReply:
+        replies = self.session.get(key, payload=payload, timeout=WAIT_S)
+        for reply in replies:
+            assert reply.ok is not None, f"query {key} failed: {reply.err}"
+            return decode(reply.ok.payload.to_bytes(), ServiceReply)
+        raise AssertionError(f"no reply to {key}")
+
+
+@pytest.fixture
+def lockstep(endpoint: str) -> Iterator[FakeController]:
+    with (
+        service("robot-server", "--listen", endpoint, "--await", "controller"),
+        client(endpoint) as session,
+    ):
+        fake = FakeController(
+            session,
+            session.declare_subscriber(KEYS.state, zenoh.handlers.FifoChannel(4096)),
+            session.declare_subscriber(KEYS.command_error, zenoh.handlers.FifoChannel(64)),
+            session.declare_publisher(KEYS.command, encoding=encoding_for(TorqueCommand)),
+        )
+        token = session.liveliness().declare_token(KEYS.alive("controller"))
+        yield fake
+        token.undeclare()
+
+
+def test_malformed_mistyped_and_stale_commands_are_refused_and_not_applied(
+    lockstep: FakeController,
+) -> None:
+    first = lockstep.state()
+    assert first.seq == 0
+    assert first.mode is RobotMode.MOVE
+
+    lockstep.commands.put(b"\x00\x01\x00\x00random bytes")
+    assert lockstep.error().error == "DecodeError"
+    lockstep.commands.put(encode(first), encoding=encoding_for(RobotState))
+    assert lockstep.error().error == "WrongMessageTypeError"
+    lockstep.send(seq=41)
+    stale = lockstep.error()
+    assert (stale.error, stale.seq) == ("StaleCommandError", 41)
+
+    # None of them moved the robot a tick: the next state answers the next valid command.
+    lockstep.send(seq=0)
+    second = lockstep.state()
+    assert second.seq == 1
+    assert second.mode is RobotMode.MOVE
+    assert lockstep.states.handler.try_recv() is None
+
+
+def test_a_nan_command_stops_the_robot_safely_until_recovery(lockstep: FakeController) -> None:
+    state = lockstep.state()
+    lockstep.send(state.seq, np.array([0.0, np.nan, 0, 0, 0, 0, 0]))
+    assert lockstep.error().error == "NonFiniteCommandError"
+    stopped = lockstep.state()
+    assert stopped.mode is RobotMode.IDLE
+    # Commands are not applied while stopped: a big torque leaves the robot where it is.
+    push = np.array([0.0, 20.0, 0, 0, 0, 0, 0])
+    for _ in range(200):
+        lockstep.send(stopped.seq, push)
+        stopped = lockstep.state()
+    assert stopped.mode is RobotMode.IDLE
+    np.testing.assert_allclose(stopped.q, state.q, atol=2e-3)
+
+    assert lockstep.query(KEYS.automatic_error_recovery).success
+    lockstep.send(stopped.seq)
+    assert lockstep.state().mode is RobotMode.MOVE
+
+
+def test_collision_behavior_is_validated_and_a_collision_latches(lockstep: FakeController) -> None:
+    state = lockstep.state()
+    bad = CollisionBehavior(
+        lower_torque_thresholds=np.full(7, 30.0),
+        upper_torque_thresholds=np.full(7, 20.0),
+        lower_force_thresholds=np.full(6, 20.0),
+        upper_force_thresholds=np.full(6, 20.0),
+    )
+    reply = lockstep.query(KEYS.set_collision_behavior, encode(bad))
+    assert not reply.success
+    assert "CollisionBehaviorError" in reply.error
+    assert not lockstep.query(KEYS.set_collision_behavior, b"junk").success
+
+    # Thresholds below the estimate's noise: the robot's own detector must fire and latch.
+    hair = CollisionBehavior(
+        lower_torque_thresholds=np.full(7, 1e-4),
+        upper_torque_thresholds=np.full(7, 1e-4),
+        lower_force_thresholds=np.full(6, 1e3),
+        upper_force_thresholds=np.full(6, 1e3),
+    )
+    assert lockstep.query(KEYS.set_collision_behavior, encode(hair)).success
+    for _ in range(500):
+        lockstep.send(state.seq)
+        state = lockstep.state()
+        if state.mode is RobotMode.REFLEX:
+            break
+    assert state.mode is RobotMode.REFLEX
+    assert state.current_errors.joint_reflex
+    assert state.joint_collision.any()
+
+    normal = CollisionBehavior(
+        lower_torque_thresholds=np.full(7, 20.0),
+        upper_torque_thresholds=np.full(7, 20.0),
+        lower_force_thresholds=np.full(6, 20.0),
+        upper_force_thresholds=np.full(6, 20.0),
+    )
+    assert lockstep.query(KEYS.set_collision_behavior, encode(normal)).success
+    for _ in range(50):
+        lockstep.send(state.seq)
+        state = lockstep.state()
+    assert state.mode is RobotMode.REFLEX, "a collision stays latched until recovery"
+    assert lockstep.query(KEYS.automatic_error_recovery).success
+    lockstep.send(state.seq)
+    state = lockstep.state()
+    assert state.mode is RobotMode.MOVE
+    assert not state.current_errors.any()
+    assert state.last_motion_errors.joint_reflex
+
+
+def test_realtime_twenty_lost_commands_raise_communication_constraints_violation(
+    endpoint: str,
+) -> None:
+    with (
+        service(
+            "robot-server", "--listen", endpoint, "--mode", "realtime", "--await", "controller"
+        ),
+        client(endpoint) as session,
+    ):
+        states = session.declare_subscriber(KEYS.state, zenoh.handlers.FifoChannel(1 << 14))
+        commands = session.declare_publisher(KEYS.command, encoding=encoding_for(TorqueCommand))
+        token = session.liveliness().declare_token(KEYS.alive("controller"))
+        answered = 0
+        while answered < 300:  # a controller that keeps up for 300 ticks
+            state = receive(states, RobotState)
+            commands.put(encode(TorqueCommand(seq=state.seq, tau_d=ZERO)))
+            answered += 1
+        # ...then falls silent: FCI holds the last torque and, after 20 losses, stops the robot.
+        state = receive(states, RobotState, where=lambda s: s.mode is RobotMode.REFLEX)
+        assert state.current_errors.communication_constraints_violation
+        assert state.control_command_success_rate < 0.9
+        token.undeclare()

@@ -1,0 +1,147 @@
+"""The three services as processes over loopback zenoh, as `tankguard up` runs them."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import zenoh
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+from rosbags.highlevel import AnyReader
+
+from tankguard.control.joint_impedance import HoldPose
+from tankguard.protocol.codec import decode
+from tankguard.protocol.messages import RobotState, TorqueCommand
+from tankguard.protocol.transport import free_loopback_endpoint
+from tankguard.recording import read_messages
+from tankguard.services import launcher
+from tankguard.sim_robot import SimConfig, SimRobot
+
+from .conftest import client, receive, service, tankguard_command
+
+TICKS = 2000
+STATE_TOPIC = "tankguard/panda/state"
+COMMAND_TOPIC = "tankguard/panda/command"
+
+
+@pytest.fixture(scope="module")
+def recording(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """2 s of robot time in lock-step, recorded; made once for the tests below."""
+    output = tmp_path_factory.mktemp("stack") / "run.mcap"
+    config = launcher.StackConfig(ticks=TICKS, output=output, endpoint=free_loopback_endpoint())
+    assert launcher.main(config) == 0
+    return output
+
+
+def test_rosbags_reads_every_state_and_command_without_a_gap(recording: Path) -> None:
+    seqs: dict[str, list[int]] = {STATE_TOPIC: [], COMMAND_TOPIC: []}
+    with AnyReader([recording]) as reader:
+        connections = [c for c in reader.connections if c.topic in seqs]
+        for connection, _, raw in reader.messages(connections=connections):
+            seqs[connection.topic].append(reader.deserialize(raw, connection.msgtype).seq)
+    for topic, values in seqs.items():
+        assert values == list(range(TICKS)), topic
+
+
+def test_mcap_ros2_decodes_every_state_and_command(recording: Path) -> None:
+    counts = {STATE_TOPIC: 0, COMMAND_TOPIC: 0}
+    with recording.open("rb") as stream:
+        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+        for _, channel, _, decoded in reader.iter_decoded_messages(topics=list(counts)):
+            assert decoded.seq == counts[channel.topic]
+            counts[channel.topic] += 1
+    assert counts == {STATE_TOPIC: TICKS, COMMAND_TOPIC: TICKS}
+
+
+def test_the_hold_keeps_the_tcp_within_a_millimetre(recording: Path) -> None:
+    positions = np.array(
+        [
+            decode(m.payload, RobotState).o_t_ee[12:15]
+            for m in read_messages(recording, topics=[STATE_TOPIC])
+        ]
+    )
+    drift = np.linalg.norm(positions - positions[0], axis=1)
+    assert len(positions) == TICKS
+    assert drift.max() < 1e-3
+
+
+def test_over_zenoh_and_in_one_process_the_trajectory_is_the_same(recording: Path) -> None:
+    recorded = [decode(m.payload, RobotState) for m in read_messages(recording, [STATE_TOPIC])]
+    robot, law = SimRobot(SimConfig()), HoldPose()
+    state = robot.state
+    for wire in recorded:
+        np.testing.assert_array_equal(state.q, wire.q)
+        np.testing.assert_array_equal(state.tau_j, wire.tau_j)
+        state = robot.step(TorqueCommand(seq=state.seq, tau_d=law.tick(state)))
+
+
+def test_a_service_that_dies_stops_the_stack_and_is_named(
+    tmp_path: Path, capfd: pytest.CaptureFixture[str]
+) -> None:
+    bad = tmp_path / "bad.toml"
+    bad.write_text('[controller]\nlaw = "no-such-law"\n')
+    config = launcher.StackConfig(
+        ticks=TICKS, output=tmp_path / "x.mcap", endpoint=free_loopback_endpoint(), config_file=bad
+    )
+    assert launcher.main(config) == 1
+    err = capfd.readouterr().err
+    assert "controller exited with code 1" in err
+    assert "no-such-law" in err
+    assert "Traceback" not in err
+
+
+def test_sigterm_stops_up_cleanly_with_a_complete_recording(tmp_path: Path, endpoint: str) -> None:
+    output = tmp_path / "run.mcap"
+    up = subprocess.Popen(
+        tankguard_command("up", "--endpoint", endpoint, "-o", str(output)),
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        with client(endpoint) as session:
+            states = session.declare_subscriber(STATE_TOPIC, zenoh.handlers.FifoChannel(1 << 16))
+            receive(states, RobotState, where=lambda s: s.seq >= 500)
+        up.send_signal(signal.SIGTERM)
+        _, err = up.communicate(timeout=60)
+    finally:
+        if up.poll() is None:
+            up.kill()
+    assert up.returncode == 0, err
+    assert "Traceback" not in err
+    with AnyReader([output]) as reader:
+        counts = {c.topic: c.msgcount for c in reader.connections}
+    assert counts[STATE_TOPIC] >= 500
+    assert abs(counts[STATE_TOPIC] - counts[COMMAND_TOPIC]) <= 1
+
+
+def test_a_sigkilled_recorder_is_recovered(tmp_path: Path, endpoint: str) -> None:
+    output = tmp_path / "killed.mcap"
+    with (
+        service("robot-server", "--listen", endpoint, "--await", "controller,recorder"),
+        service("recorder", "--connect", endpoint, "-o", str(output)) as recorder,
+        service("controller", "--connect", endpoint),
+        client(endpoint) as session,
+    ):
+        states = session.declare_subscriber(STATE_TOPIC, zenoh.handlers.FifoChannel(1 << 16))
+        receive(states, RobotState, where=lambda s: s.seq >= 1500)
+        killed_at = time.time_ns()
+        os.kill(recorder.pid, signal.SIGKILL)
+        recorder.wait()
+    fixed = tmp_path / "fixed.mcap"
+    result = subprocess.run(
+        tankguard_command("recover", str(output), "-o", str(fixed)),
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert result.returncode == 0, result.stderr
+    seqs = [decode(m.payload, RobotState).seq for m in read_messages(fixed, [STATE_TOPIC])]
+    assert seqs == list(range(len(seqs)))
+    last_log = max(m.log_time_ns for m in read_messages(fixed))
+    assert killed_at - last_log < 100_000_000 + 20_000_000  # the promise, plus scheduling
