@@ -1,0 +1,43 @@
+# `docker compose -f docker/compose.yaml up`: the tankguard stack, one container per service.
+# The robot-server is the zenoh hub; the others connect to it by service name. Endpoints come
+# from the zenoh config files here, or from TANKGUARD_CONNECT / TANKGUARD_LISTEN.
+name: tankguard
+
+x-service: &service
+  build:
+    context: ..
+    dockerfile: docker/Dockerfile
+  image: tankguard:latest
+  volumes:
+    - ./zenoh-hub.json5:/etc/tankguard/zenoh-hub.json5:ro
+    - ./zenoh-client.json5:/etc/tankguard/zenoh-client.json5:ro
+    - ../recordings:/data/recordings
+
+services:
+  robot-server:
+    <<: *service
+    command:
+      - robot-server
+      - --robot=${TANKGUARD_ROBOT:-panda}
+      - --mode=${TANKGUARD_MODE:-realtime}
+      - --zenoh-config=/etc/tankguard/zenoh-hub.json5
+      - --listen=${TANKGUARD_LISTEN:-tcp/0.0.0.0:7447}
+      - --await=controller,recorder
+
+  controller:
+    <<: *service
+    depends_on: [robot-server]
+    command:
+      - controller
+      - --robot=${TANKGUARD_ROBOT:-panda}
+      - --zenoh-config=/etc/tankguard/zenoh-client.json5
+      - --connect=${TANKGUARD_CONNECT:-tcp/robot-server:7447}
+
+  recorder:
+    <<: *service
+    depends_on: [robot-server]
+    command:
+      - recorder
+      - --zenoh-config=/etc/tankguard/zenoh-client.json5
+      - --connect=${TANKGUARD_CONNECT:-tcp/robot-server:7447}
+      - --output=/data/recordings/compose.mcap
