@@ -1,0 +1,167 @@
+"""The robot's built-in contact/collision detector: libfranka's setCollisionBehavior semantics.
+
+Between the lower and the upper threshold a *contact* is reported, and it clears when the
+signal drops again; above the upper threshold a *collision* is latched until automatic error
+recovery, and the robot answers with a reflex. Joint thresholds apply to |tau_ext_hat_filtered|
+per joint, Cartesian ones to |O_F_ext_hat_K| per component [fx fy fz tx ty tz].
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from tankguard.protocol.messages import CollisionBehavior
+from tankguard.protocol.robot import (
+    DEFAULT_LOWER_FORCE_THRESHOLDS,
+    DEFAULT_LOWER_TORQUE_THRESHOLDS,
+    DEFAULT_UPPER_FORCE_THRESHOLDS,
+    DEFAULT_UPPER_TORQUE_THRESHOLDS,
+    NUM_JOINTS,
+    Vector,
+)
+from tankguard.sim_robot.errors import CollisionBehaviorError
+
+__all__ = ["CollisionDetector", "CollisionThresholds"]
+
+_CARTESIAN = 6
+
+
+def _threshold_vector(name: str, values: object, size: int) -> Vector:
+    try:
+        array = np.array(values, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise CollisionBehaviorError(f"{name} must be {size} numbers, got {values!r}") from exc
+    if array.shape != (size,):
+        raise CollisionBehaviorError(f"{name} must have {size} entries, got shape {array.shape}")
+    if not np.isfinite(array).all():
+        raise CollisionBehaviorError(f"{name} must be finite, got {array.tolist()}")
+    if (array < 0).any():
+        raise CollisionBehaviorError(f"{name} must be >= 0, got {array.tolist()}")
+    array.setflags(write=False)
+    return array
+
+
+@dataclass(frozen=True, slots=True)
+class CollisionThresholds:
+    """Validated set_collision_behavior thresholds (read-only arrays).
+
+    Attributes:
+        lower_torque: contact above this, per joint [N m].
+        upper_torque: collision above this, per joint [N m].
+        lower_force: contact above this, [fx fy fz] [N] and [tx ty tz] [N m].
+        upper_force: collision above this, same units.
+    """
+
+    lower_torque: Vector
+    upper_torque: Vector
+    lower_force: Vector
+    upper_force: Vector
+
+    @classmethod
+    def create(
+        cls,
+        lower_torque: Sequence[float] | Vector = DEFAULT_LOWER_TORQUE_THRESHOLDS,
+        upper_torque: Sequence[float] | Vector = DEFAULT_UPPER_TORQUE_THRESHOLDS,
+        lower_force: Sequence[float] | Vector = DEFAULT_LOWER_FORCE_THRESHOLDS,
+        upper_force: Sequence[float] | Vector = DEFAULT_UPPER_FORCE_THRESHOLDS,
+    ) -> CollisionThresholds:
+        """Validated thresholds: sizes 7, 7, 6, 6; finite; >= 0; lower <= upper.
+
+        Raises CollisionBehaviorError naming the first violation.
+        """
+        lt = _threshold_vector("lower_torque_thresholds", lower_torque, NUM_JOINTS)
+        ut = _threshold_vector("upper_torque_thresholds", upper_torque, NUM_JOINTS)
+        lf = _threshold_vector("lower_force_thresholds", lower_force, _CARTESIAN)
+        uf = _threshold_vector("upper_force_thresholds", upper_force, _CARTESIAN)
+        for kind, lower, upper in (("torque", lt, ut), ("force", lf, uf)):
+            crossed = np.flatnonzero(lower > upper)
+            if crossed.size:
+                raise CollisionBehaviorError(
+                    f"lower_{kind}_thresholds must be <= upper_{kind}_thresholds; "
+                    f"not at indices {crossed.tolist()}: lower {lower.tolist()}, "
+                    f"upper {upper.tolist()}"
+                )
+        return cls(lt, ut, lf, uf)
+
+    @classmethod
+    def from_message(cls, behavior: CollisionBehavior) -> CollisionThresholds:
+        """From the protocol's CollisionBehavior request (validated as create)."""
+        return cls.create(
+            behavior.lower_torque_thresholds,
+            behavior.upper_torque_thresholds,
+            behavior.lower_force_thresholds,
+            behavior.upper_force_thresholds,
+        )
+
+    def to_message(self) -> CollisionBehavior:
+        """As the protocol's CollisionBehavior (copies)."""
+        return CollisionBehavior(
+            self.lower_torque.copy(),
+            self.upper_torque.copy(),
+            self.lower_force.copy(),
+            self.upper_force.copy(),
+        )
+
+
+class CollisionDetector:
+    """Contact flags (live) and collision flags (latched) from the robot's external estimates."""
+
+    __slots__ = (
+        "_above",
+        "_above_force",
+        "_abs_force",
+        "_abs_torque",
+        "cartesian_collision",
+        "joint_collision",
+        "thresholds",
+    )
+
+    def __init__(self, thresholds: CollisionThresholds) -> None:
+        self.thresholds = thresholds
+        self.joint_collision = np.zeros(NUM_JOINTS)
+        self.cartesian_collision = np.zeros(_CARTESIAN)
+        self._abs_torque = np.zeros(NUM_JOINTS)
+        self._abs_force = np.zeros(_CARTESIAN)
+        self._above = np.zeros(NUM_JOINTS, dtype=bool)
+        self._above_force = np.zeros(_CARTESIAN, dtype=bool)
+
+    def clear(self) -> None:
+        """Drop the latched collisions (automatic error recovery)."""
+        self.joint_collision[:] = 0.0
+        self.cartesian_collision[:] = 0.0
+
+    def update(self, tau_ext: Vector, f_ext: Vector) -> tuple[Vector, Vector, bool, bool]:
+        """One tick: (joint_contact, cartesian_contact, new joint collision, new cartesian one).
+
+        Args:
+            tau_ext: tau_ext_hat_filtered [N m].
+            f_ext: O_F_ext_hat_K [N, N m].
+
+        The contact arrays are new (0./1.); the latched collisions are updated in
+        self.joint_collision and self.cartesian_collision. "New" means a threshold crossed
+        that was not latched yet.
+        """
+        limits = self.thresholds
+        abs_torque = np.abs(tau_ext, out=self._abs_torque)
+        abs_force = np.abs(f_ext, out=self._abs_force)
+        above = np.greater(abs_torque, limits.lower_torque, out=self._above)
+        joint_contact = above.astype(np.float64)
+        new_joint = False
+        # lower <= upper: nothing above the lower threshold, nothing above the upper one.
+        if np.count_nonzero(above):
+            above = np.greater(abs_torque, limits.upper_torque, out=self._above)
+            if np.count_nonzero(above):
+                new_joint = bool(np.count_nonzero(self.joint_collision[above] == 0.0))
+                self.joint_collision[above] = 1.0
+        above_force = np.greater(abs_force, limits.lower_force, out=self._above_force)
+        cartesian_contact = above_force.astype(np.float64)
+        new_cartesian = False
+        if np.count_nonzero(above_force):
+            above_force = np.greater(abs_force, limits.upper_force, out=self._above_force)
+            if np.count_nonzero(above_force):
+                new_cartesian = bool(np.count_nonzero(self.cartesian_collision[above_force] == 0.0))
+                self.cartesian_collision[above_force] = 1.0
+        return joint_contact, cartesian_contact, new_joint, new_cartesian

@@ -1,0 +1,333 @@
+"""The emulated robot's configuration: one frozen, validated dataclass, loadable from TOML.
+
+Defaults live here and only here. ``SimConfig.from_mapping`` takes the plain dict a TOML file
+gives (lists for vectors, a profile name or a table of values for the mismatch, a bool or a
+table for the table) and rejects unknown keys with the list of valid ones.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any, Final
+
+import numpy as np
+
+from tankguard.protocol.robot import (
+    DEFAULT_LOWER_FORCE_THRESHOLDS,
+    DEFAULT_LOWER_TORQUE_THRESHOLDS,
+    DEFAULT_UPPER_FORCE_THRESHOLDS,
+    DEFAULT_UPPER_TORQUE_THRESHOLDS,
+    HAND_MAX_WIDTH,
+    NUM_JOINTS,
+    Q_MAX,
+    Q_MIN,
+    Q_START,
+)
+from tankguard.sim_robot.collision import CollisionThresholds
+from tankguard.sim_robot.errors import CollisionBehaviorError, SimConfigError
+from tankguard.sim_robot.model import Table
+
+__all__ = [
+    "DEFAULT_PROFILE",
+    "IDEAL_PROFILE",
+    "MISMATCH_PROFILES",
+    "MismatchProfile",
+    "SimConfig",
+]
+
+# libfranka treats a cutoff at or above 1 kHz as "no filter" (kMaxCutoffFrequency).
+_MAX_CUTOFF_HZ: Final = 1000.0
+
+
+def _tuple(owner: str, name: str, value: object, size: int) -> tuple[float, ...]:
+    try:
+        array = np.array(value, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise SimConfigError(f"{owner}.{name} must be {size} numbers, got {value!r}") from exc
+    if array.shape != (size,):
+        raise SimConfigError(f"{owner}.{name} must have {size} entries, got {value!r}")
+    if not np.isfinite(array).all():
+        raise SimConfigError(f"{owner}.{name} must be finite, got {value!r}")
+    return tuple(float(x) for x in array)
+
+
+def _number(owner: str, name: str, value: object, *, minimum: float = 0.0) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise SimConfigError(f"{owner}.{name} must be a number, got {value!r}")
+    number = float(value)
+    if not math.isfinite(number) or number < minimum:
+        raise SimConfigError(f"{owner}.{name} must be finite and >= {minimum}, got {value!r}")
+    return number
+
+
+def _reject_unknown(owner: str, mapping: Mapping[str, object], valid: tuple[str, ...]) -> None:
+    unknown = sorted(set(mapping) - set(valid))
+    if unknown:
+        raise SimConfigError(f"unknown {owner} keys {unknown}; valid keys: {', '.join(valid)}")
+
+
+@dataclass(frozen=True, slots=True)
+class MismatchProfile:
+    """How the true robot differs from perfect sensors and from the robot's model of itself.
+
+    The defaults resemble a real Panda. All noise is white, Gaussian, drawn once per tick from
+    the robot's one seeded Generator.
+
+    Attributes:
+        q_noise: noise on q, standard deviation [rad]; 2e-5 is the order of the Panda's encoder
+            resolution.
+        dq_noise: noise on dq [rad/s]; 1e-3, as the robot's filtered velocity estimate.
+        tau_j_noise: noise on tau_J [N m]; 0.05, as the link-side torque sensors.
+        friction_scale: physical friction = friction_scale x the Gaz et al. model [-].
+        friction_compensation: the robot adds friction_compensation x the Gaz model at the
+            measured velocity; 0.8 leaves 20 % of the friction as residual [-]. The residual
+            never reaches the estimate (tau_J is measured after the friction, link side), only
+            the motion.
+        hand_mass_error: true minus believed mass of the hand body [kg]; the believed one is
+            franka_description's 0.73 kg. Default 0: the Gaz model has no stiction, so any
+            gravity-model error makes an arm under a zero torque command drift (5 g at the
+            hand: ~2 cm in 2 s). Set it (or the payload masses) to study model error.
+        payload_mass: true mass of a payload at the flange [kg].
+        believed_payload_mass: the payload mass the robot's model assumes, m_load [kg].
+        payload_com: centre of mass of both payloads in the flange frame, F_x_Cload [m].
+    """
+
+    q_noise: float = 2e-5
+    dq_noise: float = 1e-3
+    tau_j_noise: float = 0.05
+    friction_scale: float = 1.0
+    friction_compensation: float = 0.8
+    hand_mass_error: float = 0.0
+    payload_mass: float = 0.0
+    believed_payload_mass: float = 0.0
+    payload_com: tuple[float, float, float] = (0.0, 0.0, 0.05)
+
+    def __post_init__(self) -> None:
+        owner = "MismatchProfile"
+        for name in (
+            "q_noise",
+            "dq_noise",
+            "tau_j_noise",
+            "friction_scale",
+            "friction_compensation",
+            "payload_mass",
+            "believed_payload_mass",
+        ):
+            object.__setattr__(self, name, _number(owner, name, getattr(self, name)))
+        object.__setattr__(
+            self,
+            "hand_mass_error",
+            _number(owner, "hand_mass_error", self.hand_mass_error, minimum=-0.5),
+        )
+        object.__setattr__(self, "payload_com", _tuple(owner, "payload_com", self.payload_com, 3))
+
+    @classmethod
+    def from_mapping(cls, mapping: Mapping[str, object]) -> MismatchProfile:
+        """From a TOML table; an optional key "profile" names the base (default: "default")."""
+        valid = ("profile", *(f.name for f in dataclasses.fields(cls)))
+        _reject_unknown("MismatchProfile", mapping, valid)
+        values = dict(mapping)
+        base = _profile_named(values.pop("profile", "default"))
+        try:
+            return dataclasses.replace(base, **values)  # type: ignore[arg-type]
+        except TypeError as exc:  # pragma: no cover - unknown keys were rejected above
+            raise SimConfigError(str(exc)) from exc
+
+
+DEFAULT_PROFILE: Final = MismatchProfile()
+IDEAL_PROFILE: Final = MismatchProfile(
+    q_noise=0.0,
+    dq_noise=0.0,
+    tau_j_noise=0.0,
+    # No friction at all is the same plant as friction fully compensated, and cheaper.
+    friction_scale=0.0,
+    friction_compensation=0.0,
+    hand_mass_error=0.0,
+    payload_mass=0.0,
+    believed_payload_mass=0.0,
+)
+MISMATCH_PROFILES: Final[Mapping[str, MismatchProfile]] = {
+    "default": DEFAULT_PROFILE,
+    "ideal": IDEAL_PROFILE,
+}
+
+
+def _profile_named(name: object) -> MismatchProfile:
+    if not isinstance(name, str) or name not in MISMATCH_PROFILES:
+        raise SimConfigError(
+            f"unknown mismatch profile {name!r}; valid profiles: {', '.join(MISMATCH_PROFILES)}"
+        )
+    return MISMATCH_PROFILES[name]
+
+
+@dataclass(frozen=True, slots=True)
+class SimConfig:
+    """Configuration of the emulated robot.
+
+    Attributes:
+        seed: seeds the one numpy Generator of all noise; same seed, bit-identical runs.
+        mismatch: plant vs sensors vs the robot's model (see MismatchProfile). The default:
+            noise q 2e-5 rad, dq 1e-3 rad/s, tau_J 0.05 N m per tick; physical friction the
+            Gaz model, 80 % compensated; masses as believed. IDEAL_PROFILE: none of these.
+        q_init: initial joint positions, inside [Q_MIN, Q_MAX] [rad].
+        finger_width_init: initial finger width, in [0, 0.08] [m].
+        rate_limit: libfranka's limitRate on the commanded torques (1000 N m/s).
+        lowpass_cutoff_hz: libfranka's first-order filter on the commanded torques [Hz];
+            None (or 1000, libfranka's maximum) for none. libfranka's default is 100.
+        lower_torque_thresholds, upper_torque_thresholds: joint contact / collision [N m].
+        lower_force_thresholds, upper_force_thresholds: Cartesian contact / collision
+            [N] and [N m]. Defaults: franka_ros's.
+        table: the table box of the scene, or None for no table.
+        floor: a floor plane at z = 0.
+        observer_gain: K_O of the momentum observer, its bandwidth [1/s]; 100 gives a 10 ms
+            time constant (a 37 N m step crosses an 18 N m threshold in ~10 ms).
+        observer_cutoff_hz: the low-pass after the observer that makes tau_ext_hat_filtered
+            [Hz]; None for none. With the defaults the estimate's noise at rest is ~0.05 N m
+            (peaks ~0.2 N m), far below the franka_ros thresholds.
+        wrench_damping: lambda of the damped least squares J^T F = tau_ext [m]; small against
+            the Jacobian's singular values away from singularities.
+        stop_stiffness: joint stiffness of the stop controller's hold [N m/rad].
+        stop_damping: joint damping of the stop controller's brake and hold [N m s/rad];
+            integrated implicitly by MuJoCo, so any value is stable.
+        stop_hold_velocity: below this joint speed (all joints) braking ends and the pose is
+            held where the robot stopped [rad/s].
+        stop_brake_time: braking ends at the latest after this long, so that a persistent
+            push is held against rather than damped through [s].
+    """
+
+    seed: int = 0
+    mismatch: MismatchProfile = DEFAULT_PROFILE
+    q_init: tuple[float, ...] = tuple(float(x) for x in Q_START)
+    finger_width_init: float = HAND_MAX_WIDTH
+    rate_limit: bool = True
+    lowpass_cutoff_hz: float | None = 100.0
+    lower_torque_thresholds: tuple[float, ...] = tuple(DEFAULT_LOWER_TORQUE_THRESHOLDS.tolist())
+    upper_torque_thresholds: tuple[float, ...] = tuple(DEFAULT_UPPER_TORQUE_THRESHOLDS.tolist())
+    lower_force_thresholds: tuple[float, ...] = tuple(DEFAULT_LOWER_FORCE_THRESHOLDS.tolist())
+    upper_force_thresholds: tuple[float, ...] = tuple(DEFAULT_UPPER_FORCE_THRESHOLDS.tolist())
+    table: Table | None = field(default_factory=Table)
+    floor: bool = True
+    observer_gain: float = 100.0
+    observer_cutoff_hz: float | None = 50.0
+    wrench_damping: float = 0.01
+    stop_stiffness: tuple[float, ...] = (2000.0, 2000.0, 2000.0, 2000.0, 1000.0, 1000.0, 500.0)
+    stop_damping: tuple[float, ...] = (80.0, 80.0, 80.0, 80.0, 40.0, 30.0, 20.0)
+    stop_hold_velocity: float = 0.02
+    stop_brake_time: float = 0.05
+
+    def __post_init__(self) -> None:
+        owner = "SimConfig"
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int | np.integer):
+            raise SimConfigError(f"SimConfig.seed must be an int, got {self.seed!r}")
+        object.__setattr__(self, "seed", int(self.seed))
+        if not isinstance(self.mismatch, MismatchProfile):
+            raise SimConfigError(
+                f"SimConfig.mismatch must be a MismatchProfile, got {self.mismatch!r}"
+            )
+        q_init = _tuple(owner, "q_init", self.q_init, NUM_JOINTS)
+        outside = [i for i, q in enumerate(q_init) if not float(Q_MIN[i]) <= q <= float(Q_MAX[i])]
+        if outside:
+            raise SimConfigError(
+                f"SimConfig.q_init joints {outside} are outside the joint limits "
+                f"Q_MIN {Q_MIN.tolist()} .. Q_MAX {Q_MAX.tolist()}: {list(q_init)}"
+            )
+        object.__setattr__(self, "q_init", q_init)
+        width = _number(owner, "finger_width_init", self.finger_width_init)
+        if width > HAND_MAX_WIDTH:
+            raise SimConfigError(
+                f"SimConfig.finger_width_init must be in [0, {HAND_MAX_WIDTH}], got {width}"
+            )
+        object.__setattr__(self, "finger_width_init", width)
+        for name in ("rate_limit", "floor"):
+            if not isinstance(getattr(self, name), bool):
+                raise SimConfigError(
+                    f"SimConfig.{name} must be a bool, got {getattr(self, name)!r}"
+                )
+        for name in ("lowpass_cutoff_hz", "observer_cutoff_hz"):
+            value = getattr(self, name)
+            if value is not None:
+                cutoff = _number(owner, name, value)
+                if not 0.0 < cutoff <= _MAX_CUTOFF_HZ:
+                    raise SimConfigError(
+                        f"SimConfig.{name} must be None or in (0, {_MAX_CUTOFF_HZ}], got {value}"
+                    )
+                object.__setattr__(self, name, cutoff)
+        for name in ("lower_torque_thresholds", "upper_torque_thresholds"):
+            object.__setattr__(self, name, _tuple(owner, name, getattr(self, name), NUM_JOINTS))
+        for name in ("lower_force_thresholds", "upper_force_thresholds"):
+            object.__setattr__(self, name, _tuple(owner, name, getattr(self, name), 6))
+        try:
+            self.collision_thresholds()
+        except CollisionBehaviorError as exc:
+            raise SimConfigError(f"SimConfig thresholds: {exc}") from exc
+        if self.table is not None and not isinstance(self.table, Table):
+            raise SimConfigError(f"SimConfig.table must be a Table or None, got {self.table!r}")
+        gain = _number(owner, "observer_gain", self.observer_gain)
+        if gain * 1e-3 >= 1.0 or gain == 0.0:
+            raise SimConfigError(
+                f"SimConfig.observer_gain must be in (0, 1000) 1/s at 1 kHz, got {gain}"
+            )
+        object.__setattr__(self, "observer_gain", gain)
+        object.__setattr__(
+            self, "wrench_damping", _number(owner, "wrench_damping", self.wrench_damping)
+        )
+        for name in ("stop_stiffness", "stop_damping"):
+            values = _tuple(owner, name, getattr(self, name), NUM_JOINTS)
+            if min(values) < 0.0:
+                raise SimConfigError(f"SimConfig.{name} must be >= 0, got {list(values)}")
+            object.__setattr__(self, name, values)
+        for name in ("stop_hold_velocity", "stop_brake_time"):
+            object.__setattr__(self, name, _number(owner, name, getattr(self, name)))
+
+    def collision_thresholds(self) -> CollisionThresholds:
+        """The initial set_collision_behavior thresholds (raises CollisionBehaviorError)."""
+        return CollisionThresholds.create(
+            self.lower_torque_thresholds,
+            self.upper_torque_thresholds,
+            self.lower_force_thresholds,
+            self.upper_force_thresholds,
+        )
+
+    @classmethod
+    def field_names(cls) -> tuple[str, ...]:
+        """The valid keys of from_mapping."""
+        return tuple(f.name for f in dataclasses.fields(cls))
+
+    @classmethod
+    def from_mapping(cls, mapping: Mapping[str, object]) -> SimConfig:
+        """From a plain dict, e.g. a parsed TOML table; unknown keys raise SimConfigError.
+
+        mismatch may be a profile name ("default", "ideal") or a table of MismatchProfile
+        fields with an optional "profile" base; table may be a bool or a table of Table fields.
+        """
+        if not isinstance(mapping, Mapping):
+            raise SimConfigError(f"SimConfig needs a mapping, got {type(mapping).__name__}")
+        _reject_unknown("SimConfig", mapping, cls.field_names())
+        values: dict[str, Any] = dict(mapping)
+        if "mismatch" in values:
+            mismatch = values["mismatch"]
+            if isinstance(mismatch, str):
+                values["mismatch"] = _profile_named(mismatch)
+            elif isinstance(mismatch, Mapping):
+                values["mismatch"] = MismatchProfile.from_mapping(mismatch)
+        if "table" in values:
+            values["table"] = _table_from(values["table"])
+        return cls(**values)
+
+
+def _table_from(value: object) -> object:
+    if value is True:
+        return Table()
+    if value is False or value is None:
+        return None
+    if isinstance(value, Mapping):
+        valid = tuple(f.name for f in dataclasses.fields(Table))
+        _reject_unknown("Table", value, valid)
+        try:
+            return Table(**value)
+        except TypeError as exc:  # pragma: no cover - unknown keys were rejected above
+            raise SimConfigError(str(exc)) from exc
+    return value  # __post_init__ names the valid types

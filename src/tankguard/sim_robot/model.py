@@ -1,0 +1,335 @@
+"""The Panda with its hand as a MuJoCo model, built from example-robot-data's URDF with MjSpec.
+
+The same builder makes two models: the *plant* (the true robot, with the true hand and payload
+masses and the scene it can touch) and the robot's *internal model* (what the robot believes,
+no scene). Both come from the one URDF the controller's pinocchio model is built from, so that,
+without mismatch, the three agree on M(q) and g(q) to rounding.
+
+Actuation is chosen so that the torque the FCI semantics computes is exactly the torque applied:
+seven motors with gear 1 and no control range (saturation happens in the FCI processing, where
+it is visible in tau_j_d), and no joint damping, friction loss or armature on the arm (physical
+friction is the Gaz et al. model, applied explicitly as a generalised force).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Final
+
+import mujoco  # type: ignore[import-untyped]
+import numpy as np
+
+from tankguard.protocol.description import panda_description_dir, panda_urdf_path
+from tankguard.protocol.robot import (
+    ARM_JOINT_NAMES,
+    FINGER_JOINT_NAMES,
+    HAND_MAX_WIDTH,
+    NUM_JOINTS,
+    TCP_FRAME,
+    Vector,
+)
+from tankguard.sim_robot.errors import FingerWidthError, SimConfigError
+
+__all__ = [
+    "ARM_ACTUATOR_NAMES",
+    "CONTROL_TIMESTEP",
+    "FINGER_ACTUATOR_NAME",
+    "FINGER_FORCE_LIMIT",
+    "HAND_BODY_NAMES",
+    "PAYLOAD_BODY_NAME",
+    "ROBOT_BODY_NAMES",
+    "TCP_OFFSET",
+    "URDF_HAND_MASS",
+    "PandaIds",
+    "PandaModel",
+    "Table",
+    "build_panda",
+    "command_finger_width",
+    "finger_width",
+    "panda_spec",
+]
+
+CONTROL_TIMESTEP: Final = 1e-3  # [s] one FCI tick = one mj_step
+TCP_OFFSET: Final = 0.1034  # [m] panda_hand_tcp beyond panda_hand, along the hand's z
+URDF_HAND_MASS: Final = 0.73  # [kg] panda_hand in franka_description (fingers apart)
+FINGER_FORCE_LIMIT: Final = 70.0  # [N] the Franka hand's continuous grasp force
+_FINGER_KP: Final = 1000.0  # [N/m] hand position servo on the finger width
+_FINGER_KV: Final = 5.0  # [N s/m] kept small: explicit in the Euler integrator
+
+ARM_ACTUATOR_NAMES: Final = tuple(f"{name}_motor" for name in ARM_JOINT_NAMES)
+FINGER_ACTUATOR_NAME: Final = "panda_hand_width"
+_FINGER_TENDON_NAME: Final = "panda_hand_width"
+PAYLOAD_BODY_NAME: Final = "panda_payload"
+HAND_BODY_NAMES: Final = ("panda_hand", "panda_leftfinger", "panda_rightfinger", PAYLOAD_BODY_NAME)
+ROBOT_BODY_NAMES: Final = (
+    *(f"panda_link{i}" for i in range(9)),
+    "panda_hand",
+    TCP_FRAME,
+    "panda_leftfinger",
+    "panda_rightfinger",
+    PAYLOAD_BODY_NAME,
+)
+
+# Robot geoms collide only with the environment (contype & conaffinity bits): robot-robot pairs
+# never match, which skips self-collision at no cost; environment geoms also collide with each
+# other so that later scenes may add free objects.
+_ROBOT_CONTYPE: Final = 2
+_ROBOT_CONAFFINITY: Final = 1
+_ENV_CONTYPE: Final = 1
+_ENV_CONAFFINITY: Final = 3
+
+_ROBOT_TAG: Final = "<robot "
+
+
+@dataclass(frozen=True, slots=True)
+class Table:
+    """A box table in the base frame; its top surface is at z = height.
+
+    Attributes:
+        center: (x, y) of the table's centre [m].
+        size: (x, y) extent of the top [m].
+        height: z of the top surface [m].
+        thickness: [m].
+    """
+
+    center: tuple[float, float] = (0.6, 0.0)
+    size: tuple[float, float] = (0.5, 0.8)
+    height: float = 0.25
+    thickness: float = 0.05
+
+    def __post_init__(self) -> None:
+        for name, size in (("center", 2), ("size", 2)):
+            value = getattr(self, name)
+            try:
+                numbers = tuple(float(x) for x in value)
+            except (TypeError, ValueError) as exc:
+                raise SimConfigError(f"Table.{name} must be {size} numbers, got {value!r}") from exc
+            if len(numbers) != size or not all(math.isfinite(x) for x in numbers):
+                raise SimConfigError(f"Table.{name} must be {size} finite numbers, got {value!r}")
+            object.__setattr__(self, name, numbers)
+        if min(self.size) <= 0.0:
+            raise SimConfigError(f"Table.size must be > 0, got {list(self.size)}")
+        for name in ("height", "thickness"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int | float):
+                raise SimConfigError(f"Table.{name} must be a number, got {value!r}")
+            if not math.isfinite(value):
+                raise SimConfigError(f"Table.{name} must be finite, got {value!r}")
+            object.__setattr__(self, name, float(value))
+        if self.thickness <= 0.0:
+            raise SimConfigError(f"Table.thickness must be > 0, got {self.thickness}")
+
+
+@dataclass(frozen=True, slots=True)
+class PandaIds:
+    """Addresses in one compiled Panda model, resolved once from names.
+
+    The arm's 7 joints are contiguous in qpos and qvel (checked when built), so the 1 kHz loop
+    uses slices [arm_qpos : arm_qpos + 7], which numpy turns into views, not copies.
+    """
+
+    arm_qpos: int
+    arm_dof: int
+    arm_actuator: int
+    finger_qpos: tuple[int, int]
+    finger_dof: tuple[int, int]
+    finger_actuator: int
+    tcp_site: int
+    flange_body: int
+    hand_body: int
+    bodies: dict[str, int]
+    robot_body_mask: Vector  # bool per body: part of the robot
+    hand_body_mask: Vector  # bool per body: hand, fingers or payload
+
+
+@dataclass(frozen=True, slots=True)
+class PandaModel:
+    """A compiled MuJoCo Panda and its resolved ids."""
+
+    model: Any  # mujoco.MjModel (the bindings ship no type stubs)
+    ids: PandaIds
+
+    def new_data(self) -> Any:
+        """A fresh mujoco.MjData of this model."""
+        return mujoco.MjData(self.model)
+
+
+def _urdf_with_compiler() -> str:
+    """The URDF text with the <mujoco><compiler/></mujoco> element MuJoCo needs to load it."""
+    text = panda_urdf_path().read_text(encoding="utf-8")
+    meshdir = panda_description_dir() / "meshes" / "collision"
+    # package:// mesh paths are not resolved by MuJoCo: strippath keeps the file name, meshdir
+    # points at the collision meshes; .dae visuals are unsupported, hence discardvisual. Static
+    # links are kept as bodies (fusestatic false) so that panda_hand_tcp and the flange exist.
+    element = (
+        f'<mujoco><compiler meshdir="{meshdir}" strippath="true" discardvisual="true" '
+        'fusestatic="false"/></mujoco>'
+    )
+    start = text.index(_ROBOT_TAG)
+    end = text.index(">", start) + 1
+    return text[:end] + element + text[end:]
+
+
+def panda_spec(
+    *,
+    hand_mass: float = URDF_HAND_MASS,
+    payload_mass: float = 0.0,
+    payload_com: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    table: Table | None = None,
+    floor: bool = True,
+) -> Any:
+    """An uncompiled mujoco.MjSpec of the Panda, its hand and (optionally) floor and table.
+
+    Args:
+        hand_mass: mass of panda_hand without the fingers [kg]; its inertia scales with it.
+        payload_mass: a point mass rigidly attached to the flange [kg] (0 for none).
+        payload_com: its position in the flange frame, libfranka's F_x_Cload [m].
+        table: a table box, or None.
+        floor: add a floor plane at z = 0.
+    """
+    spec = mujoco.MjSpec.from_string(_urdf_with_compiler())
+    spec.modelname = "panda"
+    spec.option.timestep = CONTROL_TIMESTEP
+
+    for name in ARM_JOINT_NAMES:
+        joint = spec.joint(name)
+        # Physical friction is the Gaz model, applied explicitly; the URDF's 0.003 would be an
+        # unmodelled extra that the robot's model knows nothing about.
+        joint.damping = [0.0, 0.0, 0.0]
+        joint.frictionloss = 0.0
+        joint.armature = 0.0
+        motor = spec.add_actuator()
+        motor.name = f"{name}_motor"
+        motor.target = name
+        motor.trntype = mujoco.mjtTrn.mjTRN_JOINT
+        motor.set_to_motor()
+        motor.gear = [1.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+        motor.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
+        # No clipping here: FCI processing saturates to tau_max before gravity is added, and the
+        # applied torque must be exactly what that processing computed.
+        motor.forcelimited = mujoco.mjtLimited.mjLIMITED_FALSE
+
+    hand = spec.body("panda_hand")
+    scale = hand_mass / URDF_HAND_MASS
+    hand.mass = hand_mass
+    hand.inertia = [float(value) * scale for value in hand.inertia]
+
+    flange = spec.body("panda_link8")
+    payload = flange.add_body()
+    payload.name = PAYLOAD_BODY_NAME
+    payload.pos = list(payload_com)
+    payload.explicitinertial = True
+    payload.mass = payload_mass
+    payload.inertia = [0.0, 0.0, 0.0]
+
+    spec.body(TCP_FRAME).add_site(name=TCP_FRAME, pos=[0.0, 0.0, 0.0])
+
+    # Finger width = joint1 + joint2; the URDF's mimic already became an equality joint1 = joint2.
+    tendon = spec.add_tendon()
+    tendon.name = _FINGER_TENDON_NAME
+    for name in FINGER_JOINT_NAMES:
+        tendon.wrap_joint(name, 1.0)
+    servo = spec.add_actuator()
+    servo.name = FINGER_ACTUATOR_NAME
+    servo.target = _FINGER_TENDON_NAME
+    servo.trntype = mujoco.mjtTrn.mjTRN_TENDON
+    servo.set_to_position(kp=_FINGER_KP, kv=_FINGER_KV)
+    servo.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
+    servo.ctrlrange = [0.0, HAND_MAX_WIDTH]
+    servo.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
+    servo.forcerange = [-FINGER_FORCE_LIMIT, FINGER_FORCE_LIMIT]
+
+    for body in spec.bodies:
+        for geom in body.geoms:
+            geom.contype = _ROBOT_CONTYPE
+            geom.conaffinity = _ROBOT_CONAFFINITY
+
+    world = spec.worldbody
+    if floor:
+        world.add_geom(
+            name="floor",
+            type=mujoco.mjtGeom.mjGEOM_PLANE,
+            size=[2.0, 2.0, 0.05],
+            contype=_ENV_CONTYPE,
+            conaffinity=_ENV_CONAFFINITY,
+            rgba=[0.8, 0.8, 0.8, 1.0],
+        )
+    if table is not None:
+        half = table.thickness / 2
+        world.add_geom(
+            name="table",
+            type=mujoco.mjtGeom.mjGEOM_BOX,
+            size=[table.size[0] / 2, table.size[1] / 2, half],
+            pos=[table.center[0], table.center[1], table.height - half],
+            contype=_ENV_CONTYPE,
+            conaffinity=_ENV_CONAFFINITY,
+            rgba=[0.6, 0.45, 0.3, 1.0],
+        )
+    return spec
+
+
+def _resolve(model: Any) -> PandaIds:
+    joint_ids = [int(model.joint(name).id) for name in ARM_JOINT_NAMES]
+    qpos = [int(model.jnt_qposadr[j]) for j in joint_ids]
+    dofs = [int(model.jnt_dofadr[j]) for j in joint_ids]
+    actuators = [int(model.actuator(name).id) for name in ARM_ACTUATOR_NAMES]
+    for addresses in (qpos, dofs, actuators):
+        if addresses != list(range(addresses[0], addresses[0] + NUM_JOINTS)):
+            raise AssertionError(f"arm addresses are not contiguous: {addresses}")
+    fingers = [int(model.joint(name).id) for name in FINGER_JOINT_NAMES]
+    bodies = {name: int(model.body(name).id) for name in ROBOT_BODY_NAMES}
+    robot_mask = np.zeros(model.nbody, dtype=bool)
+    robot_mask[list(bodies.values())] = True
+    hand_mask = np.zeros(model.nbody, dtype=bool)
+    hand_mask[[bodies[name] for name in HAND_BODY_NAMES]] = True
+    robot_mask.setflags(write=False)
+    hand_mask.setflags(write=False)
+    return PandaIds(
+        arm_qpos=qpos[0],
+        arm_dof=dofs[0],
+        arm_actuator=actuators[0],
+        finger_qpos=(int(model.jnt_qposadr[fingers[0]]), int(model.jnt_qposadr[fingers[1]])),
+        finger_dof=(int(model.jnt_dofadr[fingers[0]]), int(model.jnt_dofadr[fingers[1]])),
+        finger_actuator=int(model.actuator(FINGER_ACTUATOR_NAME).id),
+        tcp_site=int(model.site(TCP_FRAME).id),
+        flange_body=bodies["panda_link8"],
+        hand_body=bodies["panda_hand"],
+        bodies=bodies,
+        robot_body_mask=robot_mask,
+        hand_body_mask=hand_mask,
+    )
+
+
+def build_panda(
+    *,
+    hand_mass: float = URDF_HAND_MASS,
+    payload_mass: float = 0.0,
+    payload_com: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    table: Table | None = None,
+    floor: bool = True,
+) -> PandaModel:
+    """Compile panda_spec(...) once and resolve its names to ids (arguments as panda_spec)."""
+    spec = panda_spec(
+        hand_mass=hand_mass,
+        payload_mass=payload_mass,
+        payload_com=payload_com,
+        table=table,
+        floor=floor,
+    )
+    model = spec.compile()
+    return PandaModel(model=model, ids=_resolve(model))
+
+
+def command_finger_width(panda: PandaModel, data: Any, width: float) -> None:
+    """Set the hand servo's target finger width in [0, 0.08] [m]; FingerWidthError otherwise."""
+    value = float(width)
+    if not 0.0 <= value <= HAND_MAX_WIDTH:  # also refuses NaN
+        raise FingerWidthError(f"finger width must be in [0, {HAND_MAX_WIDTH}] m, got {width}")
+    data.ctrl[panda.ids.finger_actuator] = value
+
+
+def finger_width(panda: PandaModel, data: Any) -> float:
+    """The fingers' width, joint1 + joint2 [m]."""
+    first, second = panda.ids.finger_qpos
+    return float(data.qpos[first] + data.qpos[second])
