@@ -79,12 +79,6 @@ def _robot_server(args: argparse.Namespace) -> int:
         },
         nested={"sim"},
     )
-    if "mode" in values:
-        values["mode"] = robot_server.TimingMode(values["mode"])
-    if "await_services" in values:
-        values["await_services"] = tuple(s for s in values["await_services"] if s)
-    if "stats_file" in values:
-        values["stats_file"] = Path(values["stats_file"])
     config = robot_server.RobotServerConfig(
         **values, sim=SimConfig.from_mapping(sim_table), transport=_transport(args, Role.HUB)
     )
@@ -126,6 +120,8 @@ def _up(args: argparse.Namespace) -> int:
         endpoint=args.endpoint,
         config_file=args.config,
         overwrite=args.overwrite,
+        pin=not args.no_pin,
+        stats_file=args.stats,
     )
     return launcher.main(config)
 
@@ -162,6 +158,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--ticks", type=int, help="end the run after this many ticks")
     p.add_argument("--output", "-o", type=Path, default=Path("recordings/run.mcap"))
     p.add_argument("--overwrite", action="store_true", help="replace an existing recording")
+    p.add_argument("--stats", type=Path, help="the robot-server's timing figures (JSON) here")
+    p.add_argument(
+        "--no-pin", action="store_true", help="do not share one CPU between server and controller"
+    )
     p.add_argument("--endpoint", default=launcher.StackConfig.endpoint, help="the hub's endpoint")
     p.set_defaults(run=_up)
 

@@ -48,11 +48,19 @@ from tankguard.services.runtime import ServiceRuntime
 from tankguard.services.sim_backend import SimBackend
 from tankguard.sim_robot import SimConfig
 
-__all__ = ["BACKENDS", "RobotServer", "RobotServerConfig", "TimingMode", "main"]
+__all__ = [
+    "BACKENDS",
+    "RobotServer",
+    "RobotServerConfig",
+    "TimingMode",
+    "fine_timer_slack",
+    "main",
+    "sleep_until",
+]
 
 SERVICE = "robot-server"
 _TORQUE_COMMAND: Final = typename_of(TorqueCommand)
-_SPIN_NS: Final = 150_000  # wake this early from sleep, then spin to the tick boundary
+
 
 
 class TimingMode(StrEnum):
@@ -82,12 +90,30 @@ class RobotServerConfig:
     transport: TransportConfig = field(default_factory=lambda: TransportConfig(role=Role.HUB))
 
     def __post_init__(self) -> None:
+        # TOML and flags give strings and lists; the fields hold enums, tuples and paths.
+        try:
+            object.__setattr__(self, "mode", TimingMode(self.mode))
+        except ValueError:
+            valid = [m.value for m in TimingMode]
+            raise ServiceConfigError(
+                f"robot_server.mode {self.mode!r} is not valid: use one of {valid}"
+            ) from None
         if self.backend not in BACKENDS:
             raise ServiceConfigError(
                 f"robot_server.backend {self.backend!r} is not known: valid are {sorted(BACKENDS)}"
             )
-        if self.ticks is not None and self.ticks < 1:
-            raise ServiceConfigError(f"robot_server.ticks must be >= 1, got {self.ticks}")
+        if self.ticks is not None and (
+            isinstance(self.ticks, bool) or not isinstance(self.ticks, int) or self.ticks < 1
+        ):
+            raise ServiceConfigError(f"robot_server.ticks must be an int >= 1, got {self.ticks!r}")
+        services = self.await_services
+        if isinstance(services, str) or not all(isinstance(s, str) for s in services):
+            raise ServiceConfigError(
+                f"robot_server.await_services must be a list of service names, got {services!r}"
+            )
+        object.__setattr__(self, "await_services", tuple(s for s in services if s))
+        if self.stats_file is not None:
+            object.__setattr__(self, "stats_file", Path(self.stats_file))
 
 
 # The plants a robot-server can drive, by name.
@@ -120,18 +146,19 @@ class _Stats:
         }
 
 
-def _fine_timer_slack() -> None:
+def fine_timer_slack() -> None:
     """Ask Linux for 1 ns timer slack so that sleeps end within microseconds of their target."""
     with contextlib.suppress(OSError, AttributeError):
         ctypes.CDLL(None).prctl(29, 1, 0, 0, 0)  # PR_SET_TIMERSLACK
 
 
-def _sleep_until(target_ns: int) -> None:
+def sleep_until(target_ns: int) -> None:
+    """Sleep until perf_counter_ns() reaches target_ns."""
+    # A sleep, not a spin: the controller may share this CPU (see launcher.cpu_plan), and a
+    # spinning server would take the time it needs to answer.
     remaining = target_ns - time.perf_counter_ns()
-    if remaining > _SPIN_NS:
-        time.sleep((remaining - _SPIN_NS) / 1e9)
-    while time.perf_counter_ns() < target_ns:
-        pass
+    if remaining > 0:
+        time.sleep(remaining / 1e9)
 
 
 class RobotServer:
@@ -284,11 +311,19 @@ class RobotServer:
             sent_ns = time.perf_counter_ns()
 
     def _run_realtime(self, state: RobotState) -> None:
-        _fine_timer_slack()
+        fine_timer_slack()
+
+        # As on FCI, the motion starts with the controller's first command: its start-up
+        # (imports, first-call costs) is not a lost packet.
+        while (first := self._accept(self._commands.handler.recv(), state.seq)) is None:
+            pass
+        self.stats.ticks += 1
+        self.stats.on_time += 1
+        state = self._step(first)
         poll = self._commands.handler.try_recv
         next_ns = time.perf_counter_ns() + CONTROL_PERIOD_NS
         while not self._done():
-            _sleep_until(next_ns)
+            sleep_until(next_ns)
             if time.perf_counter_ns() - next_ns > CONTROL_PERIOD_NS // 2:
                 self.stats.overruns += 1
             command: TorqueCommand | None = None

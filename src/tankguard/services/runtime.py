@@ -19,6 +19,7 @@ from tankguard.control.errors import ControlError
 from tankguard.protocol.errors import ProtocolError
 from tankguard.protocol.keys import RobotKeys
 from tankguard.protocol.transport import TransportConfig, open_session
+from tankguard.recording import RecordingError
 from tankguard.services.errors import ServiceError
 from tankguard.sim_robot import SimRobotError
 
@@ -29,6 +30,7 @@ EXPECTED_ERRORS: tuple[type[Exception], ...] = (
     ServiceError,
     ProtocolError,
     ControlError,
+    RecordingError,
     SimRobotError,
     OSError,
 )

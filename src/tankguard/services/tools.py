@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from tankguard.analysis.summary import summarize
-from tankguard.bench import loop
+from tankguard.bench import loop, recorder
 from tankguard.recording import recover
 from tankguard.services import launcher
 
@@ -45,7 +45,11 @@ def _demo(args: argparse.Namespace) -> int:
 
 
 def _bench(args: argparse.Namespace) -> int:
-    figures: dict[str, Any] = loop.run(realtime_seconds=args.realtime_seconds)
+    figures: dict[str, Any] = (
+        loop.run(realtime_seconds=args.realtime_seconds)
+        if args.which == "loop"
+        else recorder.run()
+    )
     if args.json:
         print(json.dumps(figures))
     else:
@@ -70,7 +74,7 @@ def add_parsers(sub: Any) -> None:
     p.set_defaults(run=_demo)
 
     p = sub.add_parser("bench", help="benchmarks that print their figures")
-    p.add_argument("which", choices=["loop"])
+    p.add_argument("which", choices=["loop", "recorder"])
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
-    p.add_argument("--realtime-seconds", type=float, default=60.0)
+    p.add_argument("--realtime-seconds", type=float, default=60.0, help="loop: real-time run")
     p.set_defaults(run=_bench)

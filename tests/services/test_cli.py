@@ -1,0 +1,69 @@
+"""The console script: wrong input ends with one named line and exit code 1, never a traceback."""
+
+from __future__ import annotations
+
+import subprocess
+from pathlib import Path
+
+import pytest
+
+from tankguard.services.launcher import cpu_plan
+
+from .conftest import tankguard_command
+
+
+def _run(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        tankguard_command(*args), capture_output=True, text=True, timeout=120, check=False
+    )
+
+
+@pytest.mark.parametrize(
+    ("table", "expected"),
+    [
+        ('[robot_server]\nmode = "sometimes"\n', "sometimes"),
+        ("[robot_server]\nticks = 0\n", "ticks must be an int >= 1"),
+        ("[robot_server]\nawait_services = \"controller\"\n", "list of service names"),
+        ("[robot_server]\nspeed = 3\n", "unknown key(s) ['speed']"),
+        ("[robot_server.sim]\nseed = 1.5\n", "seed must be an int"),
+        ("[robot_server.sim]\nq_init = [0, 0, 0]\n", "q_init"),
+        ("[zenoh]\nconnect = ['127.0.0.1']\n", "endpoint"),
+        ("[robot_server\n", "not valid TOML"),
+    ],
+)
+def test_a_wrong_config_value_is_named(tmp_path: Path, table: str, expected: str) -> None:
+    config = tmp_path / "bad.toml"
+    config.write_text(table)
+    result = _run("robot-server", "--config", str(config))
+    assert result.returncode == 1
+    assert expected in result.stderr
+    assert "Traceback" not in result.stderr
+    assert result.stderr.startswith("tankguard robot-server: ")
+
+
+def test_an_unreachable_hub_is_named_with_what_was_tried(tmp_path: Path, endpoint: str) -> None:
+    config = tmp_path / "fast.json5"
+    scouting = "scouting: { multicast: { enabled: false }, gossip: { enabled: false } }"
+    connect = f'connect: {{ endpoints: ["{endpoint}"], timeout_ms: 500 }}'
+    config.write_text(f'{{ mode: "client", {connect}, {scouting} }}')
+    result = _run("controller", "--zenoh-config", str(config))
+    assert result.returncode == 1
+    assert endpoint in result.stderr
+    assert "Traceback" not in result.stderr
+
+
+def test_recover_refuses_a_file_that_is_not_mcap(tmp_path: Path) -> None:
+    junk = tmp_path / "junk.mcap"
+    junk.write_bytes(b"not a recording at all")
+    result = _run("recover", str(junk))
+    assert result.returncode == 1
+    assert "NotMcapError" in result.stderr
+    assert "Traceback" not in result.stderr
+
+
+def test_the_loop_shares_one_cpu_and_the_recorder_gets_the_rest() -> None:
+    names = ["robot-server", "recorder", "controller"]
+    plan = cpu_plan(names, {0, 1, 2})
+    assert plan["robot-server"] == plan["controller"] == {0}
+    assert plan["recorder"] == {1, 2}
+    assert cpu_plan(names, {3}) == {}
