@@ -30,6 +30,7 @@ test: lint typecheck unit
 
 bench: $(STAMP)
 	$(BIN)/tankguard bench loop --json
+	$(BIN)/tankguard bench recorder --json
 
 clean:
 	rm -rf $(VENV) .mypy_cache .ruff_cache .pytest_cache recordings

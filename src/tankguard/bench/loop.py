@@ -6,6 +6,8 @@
   trip from publishing a state to receiving its command.
 - realtime_on_time_fraction: the same stack in real-time mode (1 ms wall-clock period): the
   fraction of ticks whose command arrived before the next tick.
+- sleep_loop_on_time_fraction: the ceiling this machine sets on that figure: a loop that does
+  nothing but sleep to 1 ms boundaries, the fraction of its wake-ups less than half a period late.
 Each figure is the median of its repetitions.
 """
 
@@ -20,11 +22,13 @@ from typing import Any
 
 from tankguard.control.joint_impedance import HoldPose
 from tankguard.protocol.messages import TorqueCommand
+from tankguard.protocol.robot import CONTROL_PERIOD_NS
 from tankguard.protocol.transport import free_loopback_endpoint
 from tankguard.services import launcher
+from tankguard.services.robot_server import fine_timer_slack, sleep_until
 from tankguard.sim_robot import SimConfig, SimRobot
 
-__all__ = ["batch_ticks_per_s", "run", "stack_stats"]
+__all__ = ["batch_ticks_per_s", "run", "sleep_loop_on_time_fraction", "stack_stats"]
 
 
 def batch_ticks_per_s(ticks: int = 5000, repeats: int = 3) -> float:
@@ -39,6 +43,18 @@ def batch_ticks_per_s(ticks: int = 5000, repeats: int = 3) -> float:
             state = robot.step(TorqueCommand(seq=state.seq, tau_d=law.tick(state)))
         rates.append(ticks / (time.perf_counter() - start))
     return statistics.median(rates)
+
+
+def sleep_loop_on_time_fraction(ticks: int = 10_000) -> float:
+    """The fraction of 1 ms boundaries a bare sleeping loop wakes within half a period of."""
+    fine_timer_slack()
+    on_time = 0
+    target = time.perf_counter_ns() + CONTROL_PERIOD_NS
+    for _ in range(ticks):
+        sleep_until(target)
+        on_time += time.perf_counter_ns() - target <= CONTROL_PERIOD_NS // 2
+        target += CONTROL_PERIOD_NS
+    return on_time / ticks
 
 
 def stack_stats(mode: str, ticks: int) -> dict[str, Any]:
@@ -69,6 +85,7 @@ def run(realtime_seconds: float = 60.0, lockstep_ticks: int = 10_000) -> dict[st
         "realtime_on_time_fraction": realtime["on_time_fraction"],
         "realtime_ticks": realtime["ticks"],
         "realtime_overruns": realtime["overruns"],
+        "sleep_loop_on_time_fraction": sleep_loop_on_time_fraction(),
         "rtt_p50_us": round(statistics.median(r["rtt_p50_us"] for r in lockstep), 1),
         "rtt_p99_us": round(statistics.median(r["rtt_p99_us"] for r in lockstep), 1),
         "lockstep_runs": len(lockstep),

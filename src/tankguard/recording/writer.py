@@ -75,7 +75,7 @@ class WriterOptions:
     chunk_size: [bytes] a chunk is also closed once its payloads reach this size, which bounds
         memory and the work of one flush at high rates.
     compression: chunk compression. On 1.6 KB RobotStates with random joint values (measured
-        with tests/recording/bench_writer.py): NONE ~5.5 us/message, LZ4 ~7-10 us and 45 %
+        with `tankguard bench recorder`): NONE ~5.5 us/message, LZ4 ~7-10 us and 45 %
         smaller, ZSTD ~11-13 us and 49 % smaller. LZ4 is the default: most of the saving for
         little of the time.
     overwrite: replace an existing file instead of raising OutputExistsError.
