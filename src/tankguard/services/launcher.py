@@ -24,6 +24,7 @@ import zenoh
 from tankguard.protocol.keys import RobotKeys
 from tankguard.protocol.transport import DEFAULT_ENDPOINT, Role, TransportConfig, open_session
 from tankguard.services.errors import LaunchError
+from tankguard.services.runtime import await_tokens
 
 __all__ = ["ServiceSpec", "StackConfig", "cpu_plan", "main", "stack_services"]
 
@@ -118,24 +119,16 @@ class _Stack:
         return None
 
     def wait_alive(self, session: zenoh.Session, names: list[str]) -> None:
-        tokens = session.liveliness().declare_subscriber(
-            f"{self.keys.alive_prefix}/*", zenoh.handlers.FifoChannel(64), history=True
-        )
-        missing = set(names)
         deadline = time.monotonic() + _START_TIMEOUT_S
-        while missing:
+
+        def keep_waiting() -> bool:
             if (dead := self.dead()) is not None:
                 raise LaunchError(f"{dead[0]} exited with code {dead[1]} while starting")
-            if time.monotonic() > deadline:
-                raise LaunchError(f"not alive after {_START_TIMEOUT_S:.0f} s: {sorted(missing)}")
-            if self.stop.is_set():
-                return
-            sample = tokens.handler.try_recv()
-            if sample is None:
-                time.sleep(0.02)
-            elif sample.kind == zenoh.SampleKind.PUT:
-                missing.discard(str(sample.key_expr).rsplit("/", 1)[-1])
-        tokens.undeclare()
+            return time.monotonic() < deadline and not self.stop.is_set()
+
+        missing = await_tokens(session, self.keys.alive_prefix, set(names), keep_waiting)
+        if missing and not self.stop.is_set():
+            raise LaunchError(f"not alive after {_START_TIMEOUT_S:.0f} s: {sorted(missing)}")
 
     def stop_all(self) -> None:
         """SIGTERM in start order (the recorder after the robot and controller), then wait."""

@@ -44,7 +44,7 @@ from tankguard.protocol.transport import (
 )
 from tankguard.services.backend import GroundTruthSource, RobotBackend
 from tankguard.services.errors import ServiceConfigError
-from tankguard.services.runtime import ServiceRuntime
+from tankguard.services.runtime import ServiceRuntime, await_tokens
 from tankguard.services.sim_backend import SimBackend
 from tankguard.sim_robot import SimConfig
 
@@ -261,19 +261,13 @@ class RobotServer:
             self._truth.put(truth)
 
     def _await_services(self) -> None:
-        wanted = set(self._config.await_services)
-        if not wanted:
-            return
-        tokens = self._runtime.session.liveliness().declare_subscriber(
-            f"{self._runtime.keys.alive_prefix}/*", zenoh.handlers.FifoChannel(64), history=True
+        runtime = self._runtime
+        await_tokens(
+            runtime.session,
+            runtime.keys.alive_prefix,
+            set(self._config.await_services),
+            keep_waiting=lambda: not runtime.stop.is_set(),
         )
-        while wanted and not self._runtime.stop.is_set():
-            sample = tokens.handler.try_recv()
-            if sample is None:
-                time.sleep(0.01)
-            elif sample.kind == zenoh.SampleKind.PUT:
-                wanted.discard(str(sample.key_expr).rsplit("/", 1)[-1])
-        tokens.undeclare()
 
     def _done(self) -> bool:
         ticks = self._config.ticks

@@ -10,6 +10,7 @@ from __future__ import annotations
 import signal
 import sys
 import threading
+import time
 from collections.abc import Callable
 from types import FrameType, TracebackType
 
@@ -23,7 +24,7 @@ from tankguard.recording import RecordingError
 from tankguard.services.errors import ServiceError
 from tankguard.sim_robot import SimRobotError
 
-__all__ = ["EXPECTED_ERRORS", "ServiceRuntime", "report_error"]
+__all__ = ["EXPECTED_ERRORS", "ServiceRuntime", "await_tokens", "report_error"]
 
 # Errors that are ours to name: they end a service with a one-line message, not a traceback.
 EXPECTED_ERRORS: tuple[type[Exception], ...] = (
@@ -39,6 +40,27 @@ EXPECTED_ERRORS: tuple[type[Exception], ...] = (
 def report_error(service: str, exc: BaseException) -> None:
     """One line on stderr: which service, which error, what it says."""
     print(f"{service}: {type(exc).__name__}: {exc}", file=sys.stderr, flush=True)
+
+
+def await_tokens(
+    session: zenoh.Session, prefix: str, names: set[str], keep_waiting: Callable[[], bool]
+) -> set[str]:
+    """Wait for the liveliness tokens prefix/<name>; the names still missing when
+    keep_waiting() says to stop (it may also raise, e.g. on a deadline)."""
+    tokens = session.liveliness().declare_subscriber(
+        f"{prefix}/*", zenoh.handlers.FifoChannel(64), history=True
+    )
+    missing = set(names)
+    try:
+        while missing and keep_waiting():
+            sample = tokens.handler.try_recv()
+            if sample is None:
+                time.sleep(0.01)
+            elif sample.kind == zenoh.SampleKind.PUT:
+                missing.discard(str(sample.key_expr).rsplit("/", 1)[-1])
+    finally:
+        tokens.undeclare()
+    return missing
 
 
 class ServiceRuntime:

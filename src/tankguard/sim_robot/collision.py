@@ -23,6 +23,7 @@ from tankguard.protocol.robot import (
     Vector,
 )
 from tankguard.sim_robot.errors import CollisionBehaviorError
+from tankguard.sim_robot.validation import finite_vector
 
 __all__ = ["CollisionDetector", "CollisionThresholds"]
 
@@ -30,14 +31,7 @@ _CARTESIAN = 6
 
 
 def _threshold_vector(name: str, values: object, size: int) -> Vector:
-    try:
-        array = np.array(values, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise CollisionBehaviorError(f"{name} must be {size} numbers, got {values!r}") from exc
-    if array.shape != (size,):
-        raise CollisionBehaviorError(f"{name} must have {size} entries, got shape {array.shape}")
-    if not np.isfinite(array).all():
-        raise CollisionBehaviorError(f"{name} must be finite, got {array.tolist()}")
+    array = finite_vector(name, values, size, CollisionBehaviorError)
     if (array < 0).any():
         raise CollisionBehaviorError(f"{name} must be >= 0, got {array.tolist()}")
     array.setflags(write=False)

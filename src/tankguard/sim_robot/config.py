@@ -29,6 +29,7 @@ from tankguard.protocol.robot import (
 from tankguard.sim_robot.collision import CollisionThresholds
 from tankguard.sim_robot.errors import CollisionBehaviorError, SimConfigError
 from tankguard.sim_robot.model import Table
+from tankguard.sim_robot.validation import finite_vector
 
 __all__ = [
     "DEFAULT_PROFILE",
@@ -43,15 +44,7 @@ _MAX_CUTOFF_HZ: Final = 1000.0
 
 
 def _tuple(owner: str, name: str, value: object, size: int) -> tuple[float, ...]:
-    try:
-        array = np.array(value, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise SimConfigError(f"{owner}.{name} must be {size} numbers, got {value!r}") from exc
-    if array.shape != (size,):
-        raise SimConfigError(f"{owner}.{name} must have {size} entries, got {value!r}")
-    if not np.isfinite(array).all():
-        raise SimConfigError(f"{owner}.{name} must be finite, got {value!r}")
-    return tuple(float(x) for x in array)
+    return tuple(float(x) for x in finite_vector(f"{owner}.{name}", value, size, SimConfigError))
 
 
 def _number(owner: str, name: str, value: object, *, minimum: float = 0.0) -> float:

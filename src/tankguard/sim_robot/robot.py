@@ -199,17 +199,9 @@ class SimRobot:
         self._pose_position = self._pose[:3, 3]
         self._wrench_rhs = np.zeros(6)
 
-        self._mode = RobotMode.MOVE
-        self._errors = _NO_ERRORS
         self._last_motion_errors = _NO_ERRORS
-        self._braking = False
         self._brake_until = 0
-        self._holding = False
-        self._lost_in_row = 0
-        self._window = [0] * SUCCESS_RATE_WINDOW
-        self._window_pos = 0
-        self._window_count = 0
-        self._window_size = 0
+        self._start_motion()
         self._wrench_bodies: dict[int, None] = {}
         self._m_ee = self.model.hand_mass
         self._m_load = self.model.payload_mass
@@ -285,17 +277,10 @@ class SimRobot:
             thresholds = CollisionThresholds.from_message(behavior)
         self._detector.thresholds = thresholds
 
-    def automatic_error_recovery(self) -> None:
-        """Clear errors and latched collisions, leave the stop and resume torque control (MOVE).
-
-        last_motion_errors keeps the errors of the aborted motion. The current state is
-        replaced by a copy (same seq) showing the recovered mode and flags.
-        """
+    def _start_motion(self) -> None:
+        """Torque control from scratch: no errors, no stop, an empty success-rate window."""
         self._mode = RobotMode.MOVE
         self._errors = _NO_ERRORS
-        self._detector.clear()
-        self._processor.reset()
-        self._damping_arm[:] = 0.0
         self._braking = False
         self._holding = False
         self._lost_in_row = 0
@@ -303,6 +288,17 @@ class SimRobot:
         self._window_pos = 0
         self._window_count = 0
         self._window_size = 0
+
+    def automatic_error_recovery(self) -> None:
+        """Clear errors and latched collisions, leave the stop and resume torque control (MOVE).
+
+        last_motion_errors keeps the errors of the aborted motion. The current state is
+        replaced by a copy (same seq) showing the recovered mode and flags.
+        """
+        self._detector.clear()
+        self._processor.reset()
+        self._damping_arm[:] = 0.0
+        self._start_motion()
         self._state = dataclasses.replace(
             self._state,
             robot_mode=int(RobotMode.MOVE),
