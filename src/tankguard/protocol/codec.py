@@ -40,6 +40,9 @@ MESSAGE_CLASSES: Final[tuple[type, ...]] = (
     messages.ServiceReply,
     messages.SimGroundTruth,
     messages.CommandError,
+    messages.GripperState,
+    messages.GripperMove,
+    messages.GripperGrasp,
 )
 
 M = TypeVar("M")

@@ -43,6 +43,11 @@ class RobotKeys:
         "automatic_error_recovery",
         "command",
         "command_error",
+        "gripper_grasp",
+        "gripper_homing",
+        "gripper_move",
+        "gripper_state",
+        "gripper_stop",
         "name",
         "set_collision_behavior",
         "sim_ground_truth",
@@ -62,6 +67,11 @@ class RobotKeys:
         self.sim_prefix = f"{base}/sim"
         self.sim_ground_truth = f"{base}/sim/ground_truth"
         self.alive_prefix = f"{base}/alive"
+        self.gripper_state = f"{base}/gripper/state"
+        self.gripper_homing = f"{base}/gripper/srv/homing"
+        self.gripper_move = f"{base}/gripper/srv/move"
+        self.gripper_grasp = f"{base}/gripper/srv/grasp"
+        self.gripper_stop = f"{base}/gripper/srv/stop"
 
     def alive(self, service: str) -> str:
         """The liveliness token of one service of this robot."""

@@ -20,6 +20,9 @@ __all__ = [
     "CollisionBehavior",
     "CommandError",
     "Errors",
+    "GripperGrasp",
+    "GripperMove",
+    "GripperState",
     "RobotMode",
     "RobotState",
     "ServiceReply",
@@ -210,3 +213,38 @@ class CommandError:
     time: int
     error: str
     detail: str
+
+
+@dataclass(slots=True)
+class GripperState:
+    """The hand's state, as franka::GripperState."""
+
+    __msgtype__: ClassVar[str] = "tankguard_msgs/msg/GripperState"
+
+    time: int
+    width: float
+    max_width: float
+    is_grasped: bool
+
+
+@dataclass(slots=True)
+class GripperMove:
+    """A move request: width [m] at speed [m/s]."""
+
+    __msgtype__: ClassVar[str] = "tankguard_msgs/msg/GripperMove"
+
+    width: float
+    speed: float
+
+
+@dataclass(slots=True)
+class GripperGrasp:
+    """A grasp request, as franka::Gripper::grasp; see GripperGrasp.msg."""
+
+    __msgtype__: ClassVar[str] = "tankguard_msgs/msg/GripperGrasp"
+
+    width: float
+    speed: float
+    force: float
+    epsilon_inner: float = 0.005
+    epsilon_outer: float = 0.005
