@@ -94,5 +94,7 @@ class PegInHole:
             raise ConfigError(
                 f"[environment] has unknown key(s) {unknown}: valid keys are {sorted(valid)}"
             )
-        values = {k: tuple(v) if isinstance(v, list) else v for k, v in mapping.items()}
+        values: dict[str, Any] = {
+            k: tuple(v) if isinstance(v, list) else v for k, v in mapping.items()
+        }
         return cls(**values)
