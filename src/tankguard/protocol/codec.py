@@ -43,6 +43,7 @@ MESSAGE_CLASSES: Final[tuple[type, ...]] = (
     messages.GripperState,
     messages.GripperMove,
     messages.GripperGrasp,
+    messages.SimWorldTruth,
 )
 
 M = TypeVar("M")

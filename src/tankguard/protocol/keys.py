@@ -52,6 +52,7 @@ class RobotKeys:
         "set_collision_behavior",
         "sim_ground_truth",
         "sim_prefix",
+        "sim_world_truth",
         "state",
     )
 
@@ -66,6 +67,7 @@ class RobotKeys:
         self.automatic_error_recovery = f"{base}/srv/automatic_error_recovery"
         self.sim_prefix = f"{base}/sim"
         self.sim_ground_truth = f"{base}/sim/ground_truth"
+        self.sim_world_truth = f"{base}/sim/world_truth"
         self.alive_prefix = f"{base}/alive"
         self.gripper_state = f"{base}/gripper/state"
         self.gripper_homing = f"{base}/gripper/srv/homing"

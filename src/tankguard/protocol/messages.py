@@ -27,6 +27,7 @@ __all__ = [
     "RobotState",
     "ServiceReply",
     "SimGroundTruth",
+    "SimWorldTruth",
     "TorqueCommand",
 ]
 
@@ -248,3 +249,17 @@ class GripperGrasp:
     force: float
     epsilon_inner: float = 0.005
     epsilon_outer: float = 0.005
+
+
+@dataclass(slots=True)
+class SimWorldTruth:
+    """The simulator's truth about the task's world for one tick (evaluation only)."""
+
+    __msgtype__: ClassVar[str] = "tankguard_msgs/msg/SimWorldTruth"
+
+    seq: int
+    time: int
+    spring_compression: float
+    peg_position: Vector
+    peg_quat_wxyz: Vector
+    peg_in_tcp: Vector

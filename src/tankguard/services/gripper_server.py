@@ -1,0 +1,129 @@
+"""The gripper service: franka_gripper's homing, move, grasp and stop as zenoh queries.
+
+It lives in the robot-server's process because the emulated hand moves in the robot's physics:
+a request starts an action, the robot's ticks carry it out, and the query is answered when it
+ends (success or not, with the reason), as franka::Gripper's blocking calls return. A new
+request preempts a running one, whose query is answered with failure. GripperState is
+published every `publish_every` ticks and recorded like everything else.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Callable
+from typing import Protocol
+
+import zenoh
+
+from tankguard.protocol.codec import decode, encode
+from tankguard.protocol.errors import DecodeError
+from tankguard.protocol.keys import RobotKeys
+from tankguard.protocol.messages import GripperGrasp, GripperMove, GripperState, ServiceReply
+from tankguard.protocol.transport import TypedPublisher, encoding_for
+
+__all__ = ["GripperBackend", "GripperServer"]
+
+
+class GripperBackend(Protocol):
+    """A hand that runs one action at a time; start_* raise ValueError on a bad request."""
+
+    def start_homing(self) -> None:
+        """Open fully and find the maximum width."""
+        ...
+
+    def start_move(self, request: GripperMove) -> None:
+        """Move to a width at a speed."""
+        ...
+
+    def start_grasp(self, request: GripperGrasp) -> None:
+        """Close until an object is held with the request's force."""
+        ...
+
+    def stop(self) -> None:
+        """Stop the running action."""
+        ...
+
+    def poll(self) -> tuple[bool, str] | None:
+        """None while an action runs; then (success, why not) once, when it has ended."""
+        ...
+
+    def state(self, time_ns: int) -> GripperState:
+        """The hand's state now."""
+        ...
+
+
+class GripperServer:
+    """Queryables and the state publisher of one robot's hand; on_tick runs in the robot loop."""
+
+    def __init__(
+        self,
+        session: zenoh.Session,
+        keys: RobotKeys,
+        backend: GripperBackend,
+        lock: threading.Lock,
+        publish_every: int,
+    ) -> None:
+        self._backend = backend
+        self._lock = lock  # the robot-server's: actions start between ticks, never inside one
+        self._publish_every = publish_every
+        self._pending: zenoh.Query | None = None
+        self._states = TypedPublisher(session, keys.gripper_state, GripperState, realtime=False)
+        self._queryables = [
+            session.declare_queryable(keys.gripper_homing, self._on_homing),
+            session.declare_queryable(keys.gripper_move, self._on_move),
+            session.declare_queryable(keys.gripper_grasp, self._on_grasp),
+            session.declare_queryable(keys.gripper_stop, self._on_stop),
+        ]
+
+    @staticmethod
+    def _reply(query: zenoh.Query, success: bool, error: str = "") -> None:
+        reply = ServiceReply(success=success, error=error)
+        query.reply(query.key_expr, encode(reply), encoding=encoding_for(ServiceReply))
+
+    def _start(self, query: zenoh.Query, start: Callable[[], None]) -> None:
+        """Start an action and keep the query to answer when it ends."""
+        try:
+            with self._lock:
+                start()
+                previous, self._pending = self._pending, query
+        except (DecodeError, ValueError) as exc:
+            self._reply(query, False, f"{type(exc).__name__}: {exc}")
+            return
+        if previous is not None:
+            self._reply(previous, False, "preempted by a newer gripper request")
+
+    def _payload(self, query: zenoh.Query) -> bytes:
+        return query.payload.to_bytes() if query.payload is not None else b""
+
+    def _on_homing(self, query: zenoh.Query) -> None:
+        self._start(query, self._backend.start_homing)
+
+    def _on_move(self, query: zenoh.Query) -> None:
+        try:
+            request = decode(self._payload(query), GripperMove)
+        except DecodeError as exc:
+            self._reply(query, False, f"DecodeError: {exc}")
+            return
+        self._start(query, lambda: self._backend.start_move(request))
+
+    def _on_grasp(self, query: zenoh.Query) -> None:
+        try:
+            request = decode(self._payload(query), GripperGrasp)
+        except DecodeError as exc:
+            self._reply(query, False, f"DecodeError: {exc}")
+            return
+        self._start(query, lambda: self._backend.start_grasp(request))
+
+    def _on_stop(self, query: zenoh.Query) -> None:
+        with self._lock:
+            self._backend.stop()
+        self._reply(query, True)
+
+    def on_tick(self, seq: int, time_ns: int) -> None:
+        """After each robot tick (under the robot-server's lock): finish actions, publish."""
+        result = self._backend.poll()
+        if result is not None and self._pending is not None:
+            query, self._pending = self._pending, None
+            self._reply(query, *result)
+        if seq % self._publish_every == 0:
+            self._states.put(self._backend.state(time_ns))
