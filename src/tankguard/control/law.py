@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
 from tankguard.protocol.messages import RobotState
 from tankguard.protocol.robot import Vector
 
-__all__ = ["ControlLaw"]
+if TYPE_CHECKING:
+    from tankguard.control.task import GripperAction, Task
+
+__all__ = ["ControlLaw", "TaskLaw"]
 
 
 class ControlLaw(Protocol):
@@ -19,4 +22,28 @@ class ControlLaw(Protocol):
 
     def tick(self, state: RobotState) -> Vector:
         """The torque command answering this state."""
+        ...
+
+
+@runtime_checkable
+class TaskLaw(Protocol):
+    """A law that runs a task: the service also sets its collision thresholds before the run
+    and sends the gripper actions that fall due."""
+
+    @property
+    def task(self) -> Task:
+        """The task being run."""
+        ...
+
+    @property
+    def elapsed_ns(self) -> int:
+        """[ns] task time at the last tick."""
+        ...
+
+    def tick(self, state: RobotState) -> Vector:
+        """The torque command answering this state."""
+        ...
+
+    def events(self, t_prev: int, t: int) -> list[GripperAction]:
+        """The gripper actions due in (t_prev, t] of task time [ns]."""
         ...

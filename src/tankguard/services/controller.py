@@ -1,7 +1,9 @@
 """The controller service: RobotState in, TorqueCommand out, once per tick.
 
 The control law is injected (control.law.ControlLaw): this shell only decodes, calls the law,
-encodes and publishes, so the safety controller replaces the law and nothing else.
+encodes and publishes, so the safety controller replaces the law and nothing else. A law that
+runs a task (control.law.TaskLaw) also gets its collision thresholds set on the robot before
+the first tick, and its gripper actions sent as they fall due, without blocking the loop.
 """
 
 from __future__ import annotations
@@ -9,32 +11,38 @@ from __future__ import annotations
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Final
 
 import zenoh
 
+from tankguard.control.cartesian_impedance import BaselineController
 from tankguard.control.joint_impedance import HoldPose
-from tankguard.control.law import ControlLaw
-from tankguard.protocol.codec import decode
+from tankguard.control.law import ControlLaw, TaskLaw
+from tankguard.control.robot_model import RobotModel
+from tankguard.control.task import Task, default_task, load_task
+from tankguard.protocol.codec import decode, encode
 from tankguard.protocol.errors import DecodeError
-from tankguard.protocol.messages import RobotMode, RobotState, TorqueCommand
+from tankguard.protocol.messages import RobotMode, RobotState, ServiceReply, TorqueCommand
 from tankguard.protocol.transport import TransportConfig, TypedPublisher
-from tankguard.services.errors import ServiceConfigError
+from tankguard.services.errors import ServiceConfigError, ServiceError
+from tankguard.services.gripper_client import GripperClient
 from tankguard.services.runtime import ServiceRuntime
 
 __all__ = ["CONTROL_LAWS", "ControllerConfig", "main", "run_controller"]
 
 SERVICE = "controller"
-
-# The laws a controller can run, by name; later issues add theirs here.
-CONTROL_LAWS: dict[str, Callable[[], ControlLaw]] = {"hold": HoldPose}
+_QUERY_TIMEOUT_S: Final = 10.0
 
 
 @dataclass(frozen=True)
 class ControllerConfig:
-    """robot: the robot's name in the key space; law: a name of CONTROL_LAWS."""
+    """robot: the robot's name in the key space; law: a name of CONTROL_LAWS; task: the task
+    file of a task-running law (None: the shipped peg-in-hole task)."""
 
     robot: str = "panda"
     law: str = "hold"
+    task: Path | None = None
     transport: TransportConfig = field(default_factory=TransportConfig)
 
     def __post_init__(self) -> None:
@@ -42,6 +50,19 @@ class ControllerConfig:
             raise ServiceConfigError(
                 f"controller.law {self.law!r} is not known: valid are {sorted(CONTROL_LAWS)}"
             )
+        if self.task is not None:
+            object.__setattr__(self, "task", Path(self.task))
+
+
+def _task_of(config: ControllerConfig) -> Task:
+    return default_task() if config.task is None else load_task(config.task)
+
+
+# The laws a controller can run, by name; later issues add theirs here.
+CONTROL_LAWS: dict[str, Callable[[ControllerConfig], ControlLaw]] = {
+    "hold": lambda config: HoldPose(),
+    "baseline": lambda config: BaselineController(_task_of(config), RobotModel()),
+}
 
 
 def _latest(subscriber: zenoh.Subscriber[zenoh.Handler[zenoh.Sample]]) -> zenoh.Sample:
@@ -52,11 +73,30 @@ def _latest(subscriber: zenoh.Subscriber[zenoh.Handler[zenoh.Sample]]) -> zenoh.
     return sample
 
 
+def _set_collision_behavior(runtime: ServiceRuntime, law: TaskLaw) -> None:
+    """Ask the robot for the task's thresholds before the first tick, as a libfranka program
+    calls setCollisionBehavior before it starts a motion."""
+    request = encode(law.task.controller.collision_behavior.to_message())
+    key = runtime.keys.set_collision_behavior
+    for reply in runtime.session.get(key, payload=request, timeout=_QUERY_TIMEOUT_S):
+        if reply.ok is None:
+            raise ServiceError(f"set_collision_behavior failed: {reply.err}")
+        answer = decode(reply.ok.payload.to_bytes(), ServiceReply)
+        if not answer.success:
+            raise ServiceError(f"the robot refused the task's thresholds: {answer.error}")
+        return
+    raise ServiceError(f"no robot answered {key} within {_QUERY_TIMEOUT_S:.0f} s")
+
+
 def run_controller(runtime: ServiceRuntime, law: ControlLaw) -> None:
     """The loop: answer every state until the runtime stops."""
     keys = runtime.keys
     states = runtime.session.declare_subscriber(keys.state, zenoh.handlers.FifoChannel(256))
     commands = TypedPublisher(runtime.session, keys.command, TorqueCommand, realtime=True)
+    task_law = law if isinstance(law, TaskLaw) else None
+    gripper = GripperClient(runtime.session, keys, SERVICE) if task_law is not None else None
+    if task_law is not None:
+        _set_collision_behavior(runtime, task_law)
     runtime.announce_alive()
     warned_mode: int | None = None
     while not runtime.stop.is_set():
@@ -74,11 +114,19 @@ def run_controller(runtime: ServiceRuntime, law: ControlLaw) -> None:
                 flush=True,
             )
         warned_mode = state.robot_mode
-        commands.put(TorqueCommand(seq=state.seq, tau_d=law.tick(state)))
+        if task_law is None or gripper is None:
+            commands.put(TorqueCommand(seq=state.seq, tau_d=law.tick(state)))
+            continue
+        before = task_law.elapsed_ns
+        tau = task_law.tick(state)
+        commands.put(TorqueCommand(seq=state.seq, tau_d=tau))
+        for action in task_law.events(before, task_law.elapsed_ns):
+            gripper.request(action)
+        gripper.poll()
 
 
 def main(config: ControllerConfig) -> int:
     """Run the controller service until SIGINT/SIGTERM; the exit code."""
-    law = CONTROL_LAWS[config.law]()
+    law = CONTROL_LAWS[config.law](config)
     with ServiceRuntime(SERVICE, config.robot, config.transport) as runtime:
         return runtime.run(lambda: run_controller(runtime, law))

@@ -1,0 +1,91 @@
+"""The controller's side of the gripper: a task's gripper actions as non-blocking queries.
+
+The thesis's control node raised a flag for its gripper node at phase boundaries; here the
+controller sends the request and keeps commanding the arm while the hand works (a blocking
+call would stall the 1 kHz loop, and in lock-step the hand only moves as the loop ticks).
+"""
+
+from __future__ import annotations
+
+import sys
+from typing import Final
+
+import zenoh
+
+from tankguard.control.task import GripperAction, GripperActionKind
+from tankguard.protocol.codec import decode, encode
+from tankguard.protocol.errors import DecodeError
+from tankguard.protocol.keys import RobotKeys
+from tankguard.protocol.messages import GripperGrasp, GripperMove, ServiceReply
+from tankguard.services.errors import ServiceError
+
+__all__ = ["GripperClient", "request_payload"]
+
+_TIMEOUT_S: Final = 60.0
+
+
+def _given(value: float | None, what: str, action: GripperAction) -> float:
+    if value is None:  # the task file's validation sets every key an action needs
+        raise ServiceError(f"gripper action {action.action} has no {what}")
+    return value
+
+
+def request_payload(keys: RobotKeys, action: GripperAction) -> tuple[str, bytes]:
+    """The query key and payload of one gripper action."""
+    if action.action is GripperActionKind.GRASP:
+        grasp = GripperGrasp(
+            width=_given(action.width, "width", action),
+            speed=_given(action.speed, "speed", action),
+            force=_given(action.force, "force", action),
+            epsilon_inner=_given(action.epsilon_inner, "epsilon_inner", action),
+            epsilon_outer=_given(action.epsilon_outer, "epsilon_outer", action),
+        )
+        return keys.gripper_grasp, encode(grasp)
+    if action.action is GripperActionKind.MOVE:
+        move = GripperMove(
+            width=_given(action.width, "width", action),
+            speed=_given(action.speed, "speed", action),
+        )
+        return keys.gripper_move, encode(move)
+    return keys.gripper_homing, b""
+
+
+class GripperClient:
+    """Sends gripper actions and collects their answers without blocking."""
+
+    def __init__(self, session: zenoh.Session, keys: RobotKeys, service: str) -> None:
+        self._session = session
+        self._keys = keys
+        self._service = service
+        self._pending: list[tuple[GripperAction, zenoh.Handler[zenoh.Reply]]] = []
+
+    def request(self, action: GripperAction) -> None:
+        """Send an action; its answer comes back through poll()."""
+        key, payload = request_payload(self._keys, action)
+        replies = self._session.get(key, payload=payload, timeout=_TIMEOUT_S)
+        self._pending.append((action, replies))
+
+    def poll(self) -> list[tuple[GripperAction, ServiceReply]]:
+        """The answers that have arrived since the last poll."""
+        done: list[tuple[GripperAction, ServiceReply]] = []
+        waiting = []
+        for action, replies in self._pending:
+            try:
+                reply = replies.try_recv()
+            except zenoh.ZError:  # finished without an answer: nobody serves the gripper
+                done.append((action, ServiceReply(False, "no gripper answered")))
+                continue
+            if reply is None:
+                waiting.append((action, replies))
+            elif reply.ok is None:
+                done.append((action, ServiceReply(False, f"gripper query failed: {reply.err}")))
+            else:
+                try:
+                    done.append((action, decode(reply.ok.payload.to_bytes(), ServiceReply)))
+                except DecodeError as exc:
+                    done.append((action, ServiceReply(False, str(exc))))
+        self._pending = waiting
+        for action, answer in done:
+            outcome = "done" if answer.success else f"failed: {answer.error}"
+            print(f"{self._service}: gripper {action.action} {outcome}", file=sys.stderr)
+        return done
