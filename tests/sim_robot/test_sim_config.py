@@ -7,6 +7,7 @@ import tomllib
 
 import pytest
 
+from tankguard.protocol.environment import PegInHole
 from tankguard.protocol.robot import DEFAULT_LOWER_TORQUE_THRESHOLDS, Q_START
 from tankguard.sim_robot import (
     DEFAULT_PROFILE,
@@ -102,3 +103,45 @@ def test_config_error_is_a_sim_robot_error() -> None:
         MismatchProfile(dq_noise=float("nan"))
     with pytest.raises(SimConfigError, match="mismatch must be a MismatchProfile"):
         SimConfig(mismatch="ideal")  # type: ignore[arg-type]
+
+
+def test_world_from_toml_and_its_table() -> None:
+    config = SimConfig.from_mapping({"world": True})
+    assert config.world == PegInHole()
+    assert SimConfig().world is None
+    assert SimConfig.from_mapping({"world": False}).world is None
+    text = """
+    table = { height = 0.4 }
+
+    [world]
+    table_height = 0.3
+    peg_radius = 0.012
+    stand_xy = [0.5, -0.1]
+    """
+    config = SimConfig.from_mapping(tomllib.loads(text))
+    assert config.world == PegInHole(table_height=0.3, peg_radius=0.012, stand_xy=(0.5, -0.1))
+    # The world's table height wins over the table's own; the rest of the table is kept.
+    assert config.table == Table(height=0.3)
+    assert SimConfig(world=PegInHole(), table=None).table is None
+    hash(config)
+
+
+@pytest.mark.parametrize(
+    ("values", "message"),
+    [
+        ({"world": {"peg_radus": 0.01}}, r"SimConfig.world: .*unknown key\(s\) \['peg_radus'\]"),
+        ({"world": {"peg_radius": -0.01}}, "SimConfig.world: environment.peg_radius must be > 0"),
+        ({"world": "yes"}, "SimConfig.world must be a PegInHole or None"),
+        (
+            {"world": True, "table": {"center": [0.7, 0.0], "size": [0.3, 0.8]}},
+            r"the stand at \[0.45, -0.15\] .* is off the table, whose top spans x 0.55..0.85",
+        ),
+        (
+            {"world": {"block_xy": [0.45, 0.39]}},
+            r"the block at \[0.45, 0.39\] .* is off the table",
+        ),
+    ],
+)
+def test_invalid_worlds_are_named(values: dict[str, object], message: str) -> None:
+    with pytest.raises(SimConfigError, match=message):
+        SimConfig.from_mapping(values)

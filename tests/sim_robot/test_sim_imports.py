@@ -12,6 +12,7 @@ ALLOWED_PROTOCOL = {
     "tankguard.protocol.messages",
     "tankguard.protocol.description",
     "tankguard.protocol.errors",
+    "tankguard.protocol.environment",
 }
 FORBIDDEN_ROOTS = {"zenoh", "pinocchio", "casadi"}
 

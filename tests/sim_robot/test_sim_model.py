@@ -10,6 +10,7 @@ import pinocchio as pin
 import pytest
 
 from tankguard.protocol.description import panda_urdf_path
+from tankguard.protocol.environment import PegInHole
 from tankguard.protocol.messages import TorqueCommand
 from tankguard.protocol.robot import HAND_MAX_WIDTH, Q_START, TCP_FRAME
 from tankguard.sim_robot import (
@@ -18,6 +19,7 @@ from tankguard.sim_robot import (
     RobotModel,
     SimConfig,
     SimRobot,
+    Table,
     build_panda,
 )
 from tankguard.sim_robot.model import TCP_OFFSET
@@ -106,8 +108,10 @@ def test_flange_to_tcp_is_frankas_hand_transform() -> None:
     assert robot_model.hand_mass == pytest.approx(0.73 + 2 * 0.015)
 
 
-def test_actuation_is_exact_and_self_collision_is_off() -> None:
-    panda = build_panda()
+@pytest.mark.parametrize("world", [None, PegInHole()], ids=["bare", "world"])
+def test_actuation_is_exact_and_self_collision_is_off(world: PegInHole | None) -> None:
+    """Also with the peg-in-hole world: all of it is environment the robot can touch."""
+    panda = build_panda(table=Table(), world=world)
     model = panda.model
     ids = panda.ids
     arm = slice(ids.arm_actuator, ids.arm_actuator + 7)

@@ -2,7 +2,7 @@
 
 Defaults live here and only here. ``SimConfig.from_mapping`` takes the plain dict a TOML file
 gives (lists for vectors, a profile name or a table of values for the mismatch, a bool or a
-table for the table) and rejects unknown keys with the list of valid ones.
+table for the table and for the world) and rejects unknown keys with the list of valid ones.
 """
 
 from __future__ import annotations
@@ -15,6 +15,8 @@ from typing import Any, Final
 
 import numpy as np
 
+from tankguard.protocol.environment import PegInHole
+from tankguard.protocol.errors import ConfigError
 from tankguard.protocol.robot import (
     DEFAULT_LOWER_FORCE_THRESHOLDS,
     DEFAULT_LOWER_TORQUE_THRESHOLDS,
@@ -173,7 +175,9 @@ class SimConfig:
         lower_torque_thresholds, upper_torque_thresholds: joint contact / collision [N m].
         lower_force_thresholds, upper_force_thresholds: Cartesian contact / collision
             [N] and [N m]. Defaults: franka_ros's.
-        table: the table box of the scene, or None for no table.
+        table: the table box of the scene, or None for no table. With a world, the world's
+            table_height wins: the table is moved to it (centre, size and thickness kept), and
+            it must carry the stand's and the block's footprints.
         floor: a floor plane at z = 0.
         observer_gain: K_O of the momentum observer, its bandwidth [1/s]; 100 gives a 10 ms
             time constant (a 37 N m step crosses an 18 N m threshold in ~10 ms).
@@ -189,6 +193,8 @@ class SimConfig:
             held where the robot stopped [rad/s].
         stop_brake_time: braking ends at the latest after this long, so that a persistent
             push is held against rather than damped through [s].
+        world: the peg-in-hole world (stand, peg, block with the hole, spring plate), built from
+            the protocol's PegInHole as the task file's [environment]; None for none.
     """
 
     seed: int = 0
@@ -210,6 +216,7 @@ class SimConfig:
     stop_damping: tuple[float, ...] = (80.0, 80.0, 80.0, 80.0, 40.0, 30.0, 20.0)
     stop_hold_velocity: float = 0.02
     stop_brake_time: float = 0.05
+    world: PegInHole | None = None
 
     def __post_init__(self) -> None:
         owner = "SimConfig"
@@ -258,6 +265,15 @@ class SimConfig:
             raise SimConfigError(f"SimConfig thresholds: {exc}") from exc
         if self.table is not None and not isinstance(self.table, Table):
             raise SimConfigError(f"SimConfig.table must be a Table or None, got {self.table!r}")
+        if self.world is not None:
+            if not isinstance(self.world, PegInHole):
+                raise SimConfigError(
+                    f"SimConfig.world must be a PegInHole or None, got {self.world!r}"
+                )
+            if self.table is not None:
+                table = dataclasses.replace(self.table, height=self.world.table_height)
+                _check_footprints(table, self.world)
+                object.__setattr__(self, "table", table)
         gain = _number(owner, "observer_gain", self.observer_gain)
         if gain * 1e-3 >= 1.0 or gain == 0.0:
             raise SimConfigError(
@@ -294,7 +310,9 @@ class SimConfig:
         """From a plain dict, e.g. a parsed TOML table; unknown keys raise SimConfigError.
 
         mismatch may be a profile name ("default", "ideal") or a table of MismatchProfile
-        fields with an optional "profile" base; table may be a bool or a table of Table fields.
+        fields with an optional "profile" base; table may be a bool or a table of Table fields;
+        world may be a bool (true: the default PegInHole) or a table of PegInHole fields, as
+        the task file's [environment].
         """
         if not isinstance(mapping, Mapping):
             raise SimConfigError(f"SimConfig needs a mapping, got {type(mapping).__name__}")
@@ -308,7 +326,41 @@ class SimConfig:
                 values["mismatch"] = MismatchProfile.from_mapping(mismatch)
         if "table" in values:
             values["table"] = _table_from(values["table"])
+        if "world" in values:
+            values["world"] = _world_from(values["world"])
         return cls(**values)
+
+
+def _world_from(value: object) -> object:
+    if value is True:
+        return PegInHole()
+    if value is False or value is None:
+        return None
+    if isinstance(value, Mapping):
+        try:
+            return PegInHole.from_mapping(value)
+        except ConfigError as exc:
+            raise SimConfigError(f"SimConfig.world: {exc}") from exc
+    return value  # __post_init__ names the valid types
+
+
+def _check_footprints(table: Table, world: PegInHole) -> None:
+    """The stand and the block stand on the table, inside its top."""
+    for name, xy, size in (
+        ("stand", world.stand_xy, world.stand_size),
+        ("block", world.block_xy, world.block_size),
+    ):
+        for axis in (0, 1):
+            low = table.center[axis] - table.size[axis] / 2
+            high = table.center[axis] + table.size[axis] / 2
+            if xy[axis] - size[axis] / 2 < low or xy[axis] + size[axis] / 2 > high:
+                raise SimConfigError(
+                    f"SimConfig.world: the {name} at {list(xy)} (size {list(size[:2])}) is off "
+                    f"the table, whose top spans x {table.center[0] - table.size[0] / 2:g}.."
+                    f"{table.center[0] + table.size[0] / 2:g}, y "
+                    f"{table.center[1] - table.size[1] / 2:g}.."
+                    f"{table.center[1] + table.size[1] / 2:g} m"
+                )
 
 
 def _table_from(value: object) -> object:

@@ -12,6 +12,8 @@ __all__ = [
     "CommandRefusedError",
     "CommandSizeError",
     "FingerWidthError",
+    "GripperCommandError",
+    "NoWorldError",
     "NonFiniteCommandError",
     "SimConfigError",
     "SimRobotError",
@@ -34,6 +36,14 @@ class CollisionBehaviorError(SimRobotError, ValueError):
 
 class FingerWidthError(SimRobotError, ValueError):
     """A finger width outside [0, HAND_MAX_WIDTH] or not finite."""
+
+
+class GripperCommandError(SimRobotError, ValueError):
+    """A gripper request out of range (width, speed, force, epsilons); nothing was started."""
+
+
+class NoWorldError(SimRobotError, LookupError):
+    """A request about the peg-in-hole world on a robot built without one (SimConfig.world)."""
 
 
 class UnknownBodyError(SimRobotError, KeyError):

@@ -21,6 +21,7 @@ import mujoco  # type: ignore[import-untyped]
 import numpy as np
 
 from tankguard.protocol.description import panda_description_dir, panda_urdf_path
+from tankguard.protocol.environment import PegInHole
 from tankguard.protocol.robot import (
     ARM_JOINT_NAMES,
     FINGER_JOINT_NAMES,
@@ -29,13 +30,23 @@ from tankguard.protocol.robot import (
     TCP_FRAME,
     Vector,
 )
+from tankguard.sim_robot.contact_bits import (
+    ROBOT_CONAFFINITY,
+    ROBOT_CONTYPE,
+    STATIC_CONAFFINITY,
+    STATIC_CONTYPE,
+)
 from tankguard.sim_robot.errors import FingerWidthError, SimConfigError
+from tankguard.sim_robot.world import WorldIds, add_peg_in_hole, resolve_world
 
 __all__ = [
     "ARM_ACTUATOR_NAMES",
     "CONTROL_TIMESTEP",
     "FINGER_ACTUATOR_NAME",
+    "FINGER_FORCE_ACTUATOR_NAME",
     "FINGER_FORCE_LIMIT",
+    "FINGER_KP",
+    "FINGER_KV",
     "HAND_BODY_NAMES",
     "PAYLOAD_BODY_NAME",
     "ROBOT_BODY_NAMES",
@@ -54,11 +65,15 @@ CONTROL_TIMESTEP: Final = 1e-3  # [s] one FCI tick = one mj_step
 TCP_OFFSET: Final = 0.1034  # [m] panda_hand_tcp beyond panda_hand, along the hand's z
 URDF_HAND_MASS: Final = 0.73  # [kg] panda_hand in franka_description (fingers apart)
 FINGER_FORCE_LIMIT: Final = 70.0  # [N] the Franka hand's continuous grasp force
-_FINGER_KP: Final = 1000.0  # [N/m] hand position servo on the finger width
-_FINGER_KV: Final = 5.0  # [N s/m] kept small: explicit in the Euler integrator
+FINGER_KP: Final = 1000.0  # [N/m] hand position servo on the finger width
+FINGER_KV: Final = 5.0  # [N s/m] kept small: explicit in the Euler integrator
+# End stops and finger coupling: hard, the stiffest MuJoCo keeps stable at 1 ms ([s], [-]).
+_FINGER_LIMIT_SOLREF: Final = (0.002, 1.0)
+_FINGER_LIMIT_SOLIMP: Final = (0.99, 0.999, 0.001, 0.5, 2.0)
 
 ARM_ACTUATOR_NAMES: Final = tuple(f"{name}_motor" for name in ARM_JOINT_NAMES)
 FINGER_ACTUATOR_NAME: Final = "panda_hand_width"
+FINGER_FORCE_ACTUATOR_NAME: Final = "panda_hand_force"
 _FINGER_TENDON_NAME: Final = "panda_hand_width"
 PAYLOAD_BODY_NAME: Final = "panda_payload"
 HAND_BODY_NAMES: Final = ("panda_hand", "panda_leftfinger", "panda_rightfinger", PAYLOAD_BODY_NAME)
@@ -70,14 +85,6 @@ ROBOT_BODY_NAMES: Final = (
     "panda_rightfinger",
     PAYLOAD_BODY_NAME,
 )
-
-# Robot geoms collide only with the environment (contype & conaffinity bits): robot-robot pairs
-# never match, which skips self-collision at no cost; environment geoms also collide with each
-# other so that later scenes may add free objects.
-_ROBOT_CONTYPE: Final = 2
-_ROBOT_CONAFFINITY: Final = 1
-_ENV_CONTYPE: Final = 1
-_ENV_CONAFFINITY: Final = 3
 
 _ROBOT_TAG: Final = "<robot "
 
@@ -135,6 +142,7 @@ class PandaIds:
     finger_qpos: tuple[int, int]
     finger_dof: tuple[int, int]
     finger_actuator: int
+    finger_force_actuator: int
     tcp_site: int
     flange_body: int
     hand_body: int
@@ -145,10 +153,11 @@ class PandaIds:
 
 @dataclass(frozen=True, slots=True)
 class PandaModel:
-    """A compiled MuJoCo Panda and its resolved ids."""
+    """A compiled MuJoCo Panda and its resolved ids (world: the peg-in-hole's, if built)."""
 
     model: Any  # mujoco.MjModel (the bindings ship no type stubs)
     ids: PandaIds
+    world: WorldIds | None = None
 
     def new_data(self) -> Any:
         """A fresh mujoco.MjData of this model."""
@@ -178,8 +187,9 @@ def panda_spec(
     payload_com: tuple[float, float, float] = (0.0, 0.0, 0.0),
     table: Table | None = None,
     floor: bool = True,
+    world: PegInHole | None = None,
 ) -> Any:
-    """An uncompiled mujoco.MjSpec of the Panda, its hand and (optionally) floor and table.
+    """An uncompiled mujoco.MjSpec of the Panda, its hand and (optionally) floor, table, world.
 
     Args:
         hand_mass: mass of panda_hand without the fingers [kg]; its inertia scales with it.
@@ -187,6 +197,8 @@ def panda_spec(
         payload_com: its position in the flange frame, libfranka's F_x_Cload [m].
         table: a table box, or None.
         floor: add a floor plane at z = 0.
+        world: the peg-in-hole world (world.add_peg_in_hole), or None. Its table is `table`:
+            put it at world.table_height (SimConfig does).
     """
     spec = mujoco.MjSpec.from_string(_urdf_with_compiler())
     spec.modelname = "panda"
@@ -225,7 +237,19 @@ def panda_spec(
 
     spec.body(TCP_FRAME).add_site(name=TCP_FRAME, pos=[0.0, 0.0, 0.0])
 
+    for name in FINGER_JOINT_NAMES:
+        # The hand's end stops are hard: MuJoCo's default soft limit would let a 70 N grasp of
+        # nothing squeeze the fingers ~1 cm past closed.
+        joint = spec.joint(name)
+        joint.solref_limit = list(_FINGER_LIMIT_SOLREF)
+        joint.solimp_limit = list(_FINGER_LIMIT_SOLIMP)
+
     # Finger width = joint1 + joint2; the URDF's mimic already became an equality joint1 = joint2.
+    # The real fingers are geared to one motor: a sideways load on a grasped object must not
+    # slide the fingers apart from the hand's axis, as MuJoCo's default soft equality lets it.
+    for equality in spec.equalities:
+        equality.solref = list(_FINGER_LIMIT_SOLREF)
+        equality.solimp = list(_FINGER_LIMIT_SOLIMP)
     tendon = spec.add_tendon()
     tendon.name = _FINGER_TENDON_NAME
     for name in FINGER_JOINT_NAMES:
@@ -234,38 +258,49 @@ def panda_spec(
     servo.name = FINGER_ACTUATOR_NAME
     servo.target = _FINGER_TENDON_NAME
     servo.trntype = mujoco.mjtTrn.mjTRN_TENDON
-    servo.set_to_position(kp=_FINGER_KP, kv=_FINGER_KV)
+    servo.set_to_position(kp=FINGER_KP, kv=FINGER_KV)
     servo.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
     servo.ctrlrange = [0.0, HAND_MAX_WIDTH]
     servo.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
     servo.forcerange = [-FINGER_FORCE_LIMIT, FINGER_FORCE_LIMIT]
+    # The grasp's force control: a motor on the same width, its ctrl the squeezing force
+    # (negative closes) [N]; the gripper zeroes it whenever the servo is in charge.
+    motor = spec.add_actuator()
+    motor.name = FINGER_FORCE_ACTUATOR_NAME
+    motor.target = _FINGER_TENDON_NAME
+    motor.trntype = mujoco.mjtTrn.mjTRN_TENDON
+    motor.set_to_motor()
+    motor.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
+    motor.ctrlrange = [-FINGER_FORCE_LIMIT, FINGER_FORCE_LIMIT]
 
     for body in spec.bodies:
         for geom in body.geoms:
-            geom.contype = _ROBOT_CONTYPE
-            geom.conaffinity = _ROBOT_CONAFFINITY
+            geom.contype = ROBOT_CONTYPE
+            geom.conaffinity = ROBOT_CONAFFINITY
 
-    world = spec.worldbody
+    scene = spec.worldbody
     if floor:
-        world.add_geom(
+        scene.add_geom(
             name="floor",
             type=mujoco.mjtGeom.mjGEOM_PLANE,
             size=[2.0, 2.0, 0.05],
-            contype=_ENV_CONTYPE,
-            conaffinity=_ENV_CONAFFINITY,
+            contype=STATIC_CONTYPE,
+            conaffinity=STATIC_CONAFFINITY,
             rgba=[0.8, 0.8, 0.8, 1.0],
         )
     if table is not None:
         half = table.thickness / 2
-        world.add_geom(
+        scene.add_geom(
             name="table",
             type=mujoco.mjtGeom.mjGEOM_BOX,
             size=[table.size[0] / 2, table.size[1] / 2, half],
             pos=[table.center[0], table.center[1], table.height - half],
-            contype=_ENV_CONTYPE,
-            conaffinity=_ENV_CONAFFINITY,
+            contype=STATIC_CONTYPE,
+            conaffinity=STATIC_CONAFFINITY,
             rgba=[0.6, 0.45, 0.3, 1.0],
         )
+    if world is not None:
+        add_peg_in_hole(spec, world)
     return spec
 
 
@@ -292,6 +327,7 @@ def _resolve(model: Any) -> PandaIds:
         finger_qpos=(int(model.jnt_qposadr[fingers[0]]), int(model.jnt_qposadr[fingers[1]])),
         finger_dof=(int(model.jnt_dofadr[fingers[0]]), int(model.jnt_dofadr[fingers[1]])),
         finger_actuator=int(model.actuator(FINGER_ACTUATOR_NAME).id),
+        finger_force_actuator=int(model.actuator(FINGER_FORCE_ACTUATOR_NAME).id),
         tcp_site=int(model.site(TCP_FRAME).id),
         flange_body=bodies["panda_link8"],
         hand_body=bodies["panda_hand"],
@@ -308,6 +344,7 @@ def build_panda(
     payload_com: tuple[float, float, float] = (0.0, 0.0, 0.0),
     table: Table | None = None,
     floor: bool = True,
+    world: PegInHole | None = None,
 ) -> PandaModel:
     """Compile panda_spec(...) once and resolve its names to ids (arguments as panda_spec)."""
     spec = panda_spec(
@@ -316,9 +353,11 @@ def build_panda(
         payload_com=payload_com,
         table=table,
         floor=floor,
+        world=world,
     )
     model = spec.compile()
-    return PandaModel(model=model, ids=_resolve(model))
+    world_ids = resolve_world(model, world) if world is not None else None
+    return PandaModel(model=model, ids=_resolve(model), world=world_ids)
 
 
 def command_finger_width(panda: PandaModel, data: Any, width: float) -> None:

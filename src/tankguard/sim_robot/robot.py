@@ -30,6 +30,10 @@ accepted at any time.
 
 ``step_checked`` returns StepResult(state, error) and never raises for a refused command;
 ``step`` raises the refusal after the tick (robot.state and error.state are the new state).
+
+The hand is ``robot.gripper`` (SimGripper, franka::Gripper's actions); each tick advances its
+running action before the physics step. With SimConfig.world the scene holds the peg-in-hole
+world, and ``world_truth()`` reads its truth (evaluation only).
 """
 
 from __future__ import annotations
@@ -64,10 +68,12 @@ from tankguard.sim_robot.errors import (
     CommandRefusedError,
     CommandSizeError,
     NonFiniteCommandError,
+    NoWorldError,
     StaleCommandError,
     UnknownBodyError,
 )
 from tankguard.sim_robot.friction import GazFriction
+from tankguard.sim_robot.gripper import SimGripper
 from tankguard.sim_robot.ground_truth import GroundTruthProbe
 from tankguard.sim_robot.model import (
     CONTROL_TIMESTEP,
@@ -79,6 +85,7 @@ from tankguard.sim_robot.model import (
 from tankguard.sim_robot.observer import MomentumObserver
 from tankguard.sim_robot.robot_model import RobotModel
 from tankguard.sim_robot.torque_processing import TorqueProcessor
+from tankguard.sim_robot.world_truth import WorldProbe, WorldTruth
 
 __all__ = ["SimRobot", "StepResult"]
 
@@ -123,6 +130,7 @@ class SimRobot:
             payload_com=mismatch.payload_com,
             table=config.table,
             floor=config.floor,
+            world=config.world,
         )
         self.model = RobotModel(
             hand_mass=URDF_HAND_MASS,
@@ -154,6 +162,11 @@ class SimRobot:
             self._qpos[address] = config.finger_width_init / 2
         command_finger_width(self._plant, self._d, config.finger_width_init)
         mujoco.mj_forward(self._m, self._d)
+        self.gripper = SimGripper(self._plant, self._d)
+        """The Franka Hand: homing, move, grasp, stop, state (franka::Gripper)."""
+        self._world_probe = (
+            WorldProbe(self._plant, self._d) if self._plant.world is not None else None
+        )
 
         self._rng = np.random.default_rng(config.seed)
         self._noisy = (mismatch.q_noise, mismatch.dq_noise, mismatch.tau_j_noise) != (0, 0, 0)
@@ -310,8 +323,11 @@ class SimRobot:
         )
 
     def set_finger_width(self, width: float) -> None:
-        """Command the hand's position servo to a finger width in [0, 0.08] [m]."""
-        command_finger_width(self._plant, self._d, width)
+        """Sim only: set the hand's position servo to a width in [0, 0.08] [m] at once.
+
+        Bypasses the gripper's actions (gripper.hold_width): a running one ends unreported.
+        """
+        self.gripper.hold_width(width)
 
     def apply_external_wrench(self, body: str, wrench: Sequence[float] | Vector) -> None:
         """Sim only, not FCI: a wrench [fx fy fz tx ty tz] ([N], [N m], base frame) that acts
@@ -350,6 +366,15 @@ class SimRobot:
             f_ext_tcp=truth.f_ext_hand,
             n_contacts=truth.n_contacts,
         )
+
+    def world_truth(self) -> WorldTruth:
+        """Sim only: the peg-in-hole world's truth at the current tick (evaluation only).
+
+        Raises NoWorldError when the robot was built without SimConfig.world.
+        """
+        if self._world_probe is None:
+            raise NoWorldError("this robot has no peg-in-hole world: SimConfig.world is None")
+        return self._world_probe.measure(self._seq)
 
     # ------------------------------------------------------------------ the tick
 
@@ -390,6 +415,7 @@ class SimRobot:
         else:
             self._stop_torque(ctrl)
         tau_link = np.subtract(ctrl, self._friction_true, out=self._tau_link)
+        self.gripper.advance()
         mujoco.mj_step(self._m, self._d)
         if not moving:
             # The brake's damping is integrated implicitly: it acted with the new velocity.
