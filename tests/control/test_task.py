@@ -127,7 +127,10 @@ def test_the_default_gripper_actions(task: Task) -> None:
     assert grasp is not None
     assert grasp.action is GripperActionKind.GRASP
     assert grasp.width == pytest.approx(2 * task.environment.peg_radius)
-    assert (grasp.force, grasp.epsilon_inner, grasp.epsilon_outer) == (20.0, 0.005, 0.005)
+    assert (grasp.epsilon_inner, grasp.epsilon_outer) == (0.005, 0.005)
+    # Two fingers' friction (mu = peg_friction) must carry the spring's 52.4 N without slip.
+    assert grasp.force is not None
+    assert 2 * grasp.force * task.environment.peg_friction > world_spring_force(task)
     assert [p.gripper for p in task.phases[2:]] == [None] * 6
 
 

@@ -5,9 +5,18 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
-from tankguard.protocol.messages import CollisionBehavior, RobotState, SimGroundTruth, TorqueCommand
+from tankguard.protocol.messages import (
+    CollisionBehavior,
+    GripperGrasp,
+    GripperMove,
+    GripperState,
+    RobotState,
+    SimGroundTruth,
+    SimWorldTruth,
+    TorqueCommand,
+)
 
-__all__ = ["GroundTruthSource", "Refusal", "RobotBackend"]
+__all__ = ["GripperBackend", "GroundTruthSource", "Refusal", "RobotBackend"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -16,6 +25,34 @@ class Refusal:
 
     error: str
     detail: str
+
+
+class GripperBackend(Protocol):
+    """A hand that runs one action at a time; start_* raise ValueError on a bad request."""
+
+    def start_homing(self) -> None:
+        """Open fully and find the maximum width."""
+        ...
+
+    def start_move(self, request: GripperMove) -> None:
+        """Move to a width at a speed."""
+        ...
+
+    def start_grasp(self, request: GripperGrasp) -> None:
+        """Close until an object is held with the request's force."""
+        ...
+
+    def stop(self) -> None:
+        """Stop the running action."""
+        ...
+
+    def poll(self) -> tuple[bool, str] | None:
+        """None while an action runs; then (success, why not) once, when it has ended."""
+        ...
+
+    def state(self, time_ns: int) -> GripperState:
+        """The hand's state now."""
+        ...
 
 
 class RobotBackend(Protocol):
@@ -30,6 +67,11 @@ class RobotBackend(Protocol):
     @property
     def state(self) -> RobotState:
         """The current tick."""
+        ...
+
+    @property
+    def hand(self) -> GripperBackend | None:
+        """The robot's hand, served by the gripper server; None for a robot without one."""
         ...
 
     def step(self, command: TorqueCommand | None) -> tuple[RobotState, Refusal | None]:
@@ -51,4 +93,8 @@ class GroundTruthSource(Protocol):
 
     def ground_truth(self) -> SimGroundTruth:
         """The true contact of the current tick."""
+        ...
+
+    def world_truth(self) -> SimWorldTruth | None:
+        """The true state of the task's world, None when the scene has none."""
         ...

@@ -9,7 +9,7 @@ from typing import Any
 
 from tankguard.services.errors import ServiceConfigError
 
-__all__ = ["load_table", "reject_unknown"]
+__all__ = ["dump_toml", "load_table", "reject_unknown"]
 
 
 def load_table(path: Path | None, table: str) -> dict[str, Any]:
@@ -35,3 +35,27 @@ def reject_unknown(mapping: Mapping[str, Any], valid: set[str], where: str) -> N
         raise ServiceConfigError(
             f"[{where}] has unknown key(s) {unknown}: valid keys are {sorted(valid)}"
         )
+
+
+def _value(value: object) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int | float):
+        return repr(float(value)) if isinstance(value, float) else str(value)
+    if isinstance(value, str | Path):
+        return '"' + str(value).replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(_value(v) for v in value) + "]"
+    if isinstance(value, Mapping):
+        return "{ " + ", ".join(f"{k} = {_value(v)}" for k, v in value.items()) + " }"
+    raise ServiceConfigError(f"cannot write {value!r} to TOML")
+
+
+def dump_toml(tables: Mapping[str, Mapping[str, object]]) -> str:
+    """TOML text of {table: {key: value}} (numbers, strings, bools, lists, inline tables)."""
+    lines: list[str] = []
+    for name, table in tables.items():
+        lines.append(f"[{name}]")
+        lines.extend(f"{key} = {_value(value)}" for key, value in table.items())
+        lines.append("")
+    return "\n".join(lines)

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import threading
 from collections.abc import Callable
-from typing import Protocol
 
 import zenoh
 
@@ -20,36 +19,9 @@ from tankguard.protocol.errors import DecodeError
 from tankguard.protocol.keys import RobotKeys
 from tankguard.protocol.messages import GripperGrasp, GripperMove, GripperState, ServiceReply
 from tankguard.protocol.transport import TypedPublisher, encoding_for
+from tankguard.services.backend import GripperBackend
 
-__all__ = ["GripperBackend", "GripperServer"]
-
-
-class GripperBackend(Protocol):
-    """A hand that runs one action at a time; start_* raise ValueError on a bad request."""
-
-    def start_homing(self) -> None:
-        """Open fully and find the maximum width."""
-        ...
-
-    def start_move(self, request: GripperMove) -> None:
-        """Move to a width at a speed."""
-        ...
-
-    def start_grasp(self, request: GripperGrasp) -> None:
-        """Close until an object is held with the request's force."""
-        ...
-
-    def stop(self) -> None:
-        """Stop the running action."""
-        ...
-
-    def poll(self) -> tuple[bool, str] | None:
-        """None while an action runs; then (success, why not) once, when it has ended."""
-        ...
-
-    def state(self, time_ns: int) -> GripperState:
-        """The hand's state now."""
-        ...
+__all__ = ["GripperServer"]
 
 
 class GripperServer:

@@ -32,6 +32,7 @@ from tankguard.protocol.messages import (
     RobotState,
     ServiceReply,
     SimGroundTruth,
+    SimWorldTruth,
     TorqueCommand,
 )
 from tankguard.protocol.robot import CONTROL_PERIOD_NS
@@ -44,6 +45,7 @@ from tankguard.protocol.transport import (
 )
 from tankguard.services.backend import GroundTruthSource, RobotBackend
 from tankguard.services.errors import ServiceConfigError
+from tankguard.services.gripper_server import GripperServer
 from tankguard.services.runtime import ServiceRuntime, await_tokens
 from tankguard.services.sim_backend import SimBackend
 from tankguard.sim_robot import SimConfig
@@ -60,6 +62,7 @@ __all__ = [
 
 SERVICE = "robot-server"
 _TORQUE_COMMAND: Final = typename_of(TorqueCommand)
+_GRIPPER_STATE_EVERY: Final = 10  # ticks: GripperState at 100 Hz
 
 
 
@@ -180,12 +183,22 @@ class RobotServer:
         self._states = TypedPublisher(session, keys.state, RobotState, realtime=True)
         self._errors = TypedPublisher(session, keys.command_error, CommandError, realtime=False)
         self._truth: TypedPublisher | None = None
+        self._world: TypedPublisher | None = None
         self._truth_source: GroundTruthSource | None = None
         if isinstance(backend, GroundTruthSource):
             self._truth_source = backend
             self._truth = TypedPublisher(
                 session, keys.sim_ground_truth, SimGroundTruth, realtime=False
             )
+            self._world = TypedPublisher(
+                session, keys.sim_world_truth, SimWorldTruth, realtime=False
+            )
+        hand = backend.hand
+        self._gripper = (
+            GripperServer(session, keys, hand, self._lock, _GRIPPER_STATE_EVERY)
+            if hand is not None
+            else None
+        )
         self._queryables = [
             session.declare_queryable(keys.set_collision_behavior, self._on_collision_behavior),
             session.declare_queryable(keys.automatic_error_recovery, self._on_error_recovery),
@@ -249,16 +262,25 @@ class RobotServer:
     def _step(self, command: TorqueCommand | None) -> RobotState:
         with self._lock:
             state, refusal = self._backend.step(command)
-            truth = self._truth_source.ground_truth() if self._truth_source else None
+            if self._gripper is not None:
+                self._gripper.on_tick(state.seq, state.time)
         if refusal is not None:
             self._refuse(state.seq - 1, refusal.error, refusal.detail)
-        self._publish(state, truth)
+        self._publish(state)
         return state
 
-    def _publish(self, state: RobotState, truth: SimGroundTruth | None) -> None:
+    def _publish(self, state: RobotState) -> None:
+        """The state first (the controller waits for it), then the sim's truth of that tick."""
         self._states.put(state)
-        if truth is not None and self._truth is not None:
+        source = self._truth_source
+        if source is None:
+            return
+        with self._lock:
+            truth, world = source.ground_truth(), source.world_truth()
+        if self._truth is not None:
             self._truth.put(truth)
+        if world is not None and self._world is not None:
+            self._world.put(world)
 
     def _await_services(self) -> None:
         runtime = self._runtime
@@ -281,9 +303,8 @@ class RobotServer:
             return
         with self._lock:
             first = self._backend.state
-            truth = self._truth_source.ground_truth() if self._truth_source else None
         self.stats = _Stats()
-        self._publish(first, truth)
+        self._publish(first)
         if self._config.mode is TimingMode.LOCKSTEP:
             self._run_lockstep(first)
         else:

@@ -10,7 +10,7 @@ from typing import Any
 from tankguard.analysis.summary import summarize
 from tankguard.bench import loop, recorder
 from tankguard.recording import recover
-from tankguard.services import launcher
+from tankguard.services import launcher, task_run
 
 __all__ = ["add_parsers"]
 
@@ -44,6 +44,19 @@ def _demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def _run(args: argparse.Namespace) -> int:
+    config = task_run.TaskRunConfig(
+        controller=args.controller, task=args.task, output=args.output, seed=args.seed
+    )
+    report = task_run.run_task(config)
+    if args.json:
+        print(json.dumps(report.as_dict()))
+    else:
+        for key, value in report.as_dict().items():
+            print(f"{key:>32}: {value}")
+    return 0 if report.task_completed else 2
+
+
 def _bench(args: argparse.Namespace) -> int:
     figures: dict[str, Any] = (
         loop.run(realtime_seconds=args.realtime_seconds)
@@ -72,6 +85,14 @@ def add_parsers(sub: Any) -> None:
     p = sub.add_parser("demo", help="run the stack for a few seconds and summarise the recording")
     p.add_argument("--output", "-o", type=Path, default=DEMO_RECORDING)
     p.set_defaults(run=_demo)
+
+    p = sub.add_parser("run", help="run a task end to end over the services and judge it")
+    p.add_argument("--controller", default="baseline", help="the task law (default: baseline)")
+    p.add_argument("--task", type=Path, help="task file (default: the shipped peg-in-hole)")
+    p.add_argument("--output", "-o", type=Path, default=Path("recordings/task.mcap"))
+    p.add_argument("--seed", type=int, default=0, help="the sim's noise seed")
+    p.add_argument("--json", action="store_true", help="one JSON object on stdout")
+    p.set_defaults(run=_run)
 
     p = sub.add_parser("bench", help="benchmarks that print their figures")
     p.add_argument("which", choices=["loop", "recorder"])
