@@ -50,6 +50,8 @@ def test_the_baseline_grasps_inserts_and_compresses_the_spring_ten_mm(
     assert not report.reflex
     assert not report.builtin_collision
     assert report.builtin_cartesian_contact_ticks > 0
+    assert report.franka_ros_defaults_would_collide
+    assert report.max_abs_f_ext[2] > 40.0  # the spring's 52.4 N, as the robot estimates it
 
 
 def test_the_recording_holds_the_grippers_messages(baseline_run: tuple[TaskReport, Path]) -> None:

@@ -62,7 +62,7 @@ class RecordingSummary:
                     f"{seqs.gaps} gaps"
                 )
         out.append(f"  robot time: {self.robot_time_s:.3f} s")
-        out.append(f"  TCP drift from the first state: {self.tcp_max_drift_m * 1e3:.3f} mm (max)")
+        out.append(f"  TCP, farthest from its first position: {self.tcp_max_drift_m * 1e3:.3f} mm")
         out.append("  robot modes: " + ", ".join(f"{m} x{n}" for m, n in self.modes.items()))
         out.append("  errors raised: " + (", ".join(sorted(self.errors_seen)) or "none"))
         if self.command_errors:

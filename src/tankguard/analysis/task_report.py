@@ -1,5 +1,8 @@
 """Did a recorded peg-in-hole run do its task? Figures from the sim's truth and the robot's flags.
 
+Whether franka_ros's default thresholds would have called the planned contact a collision is
+judged offline from the same estimates (a run sets its own thresholds for the robot).
+
 Completion: the peg is held at the end, the spring is compressed 10 +/- 1 mm, and the robot
 never went into a reflex. Slip is the drift of the peg in the TCP frame from shortly after the
 grasp closed to the end. The built-in detector's flags are reported as the robot raised them.
@@ -15,6 +18,7 @@ import numpy as np
 
 from tankguard.protocol.codec import decode, typename_of
 from tankguard.protocol.messages import GripperState, RobotMode, RobotState, SimWorldTruth
+from tankguard.protocol.robot import DEFAULT_UPPER_FORCE_THRESHOLDS, DEFAULT_UPPER_TORQUE_THRESHOLDS
 from tankguard.recording import read_messages
 
 __all__ = ["COMPRESSION_TARGET_MM", "COMPRESSION_TOLERANCE_MM", "TaskReport", "task_report"]
@@ -44,6 +48,8 @@ class TaskReport:
     builtin_collision: bool
     builtin_errors: list[str]
     max_abs_tau_ext_nm: list[float]
+    max_abs_f_ext: list[float]
+    franka_ros_defaults_would_collide: bool
 
     def as_dict(self) -> dict[str, Any]:
         """A plain dict for JSON."""
@@ -59,6 +65,7 @@ def task_report(path: str | os.PathLike[str]) -> TaskReport:
     collision = False
     errors: set[str] = set()
     tau_ext_max = np.zeros(7)
+    f_ext_max = np.zeros(6)
     compressions: list[tuple[int, float]] = []
     peg_in_tcp: list[tuple[int, np.ndarray]] = []
     grasped_since: int | None = None
@@ -74,6 +81,7 @@ def task_report(path: str | os.PathLike[str]) -> TaskReport:
             collision |= bool(state.joint_collision.any() or state.cartesian_collision.any())
             errors.update(state.current_errors.active())
             np.maximum(tau_ext_max, np.abs(state.tau_ext_hat_filtered), out=tau_ext_max)
+            np.maximum(f_ext_max, np.abs(state.o_f_ext_hat_k), out=f_ext_max)
         elif message.typename == _WORLD:
             truth = decode(message.payload, SimWorldTruth)
             compressions.append((truth.time, truth.spring_compression))
@@ -110,4 +118,10 @@ def task_report(path: str | os.PathLike[str]) -> TaskReport:
         builtin_collision=collision,
         builtin_errors=sorted(errors),
         max_abs_tau_ext_nm=[round(float(x), 3) for x in tau_ext_max],
+        max_abs_f_ext=[round(float(x), 3) for x in f_ext_max],
+        # The same estimate against franka_ros's thresholds: would they have stopped the run?
+        franka_ros_defaults_would_collide=bool(
+            (tau_ext_max > DEFAULT_UPPER_TORQUE_THRESHOLDS).any()
+            or (f_ext_max > DEFAULT_UPPER_FORCE_THRESHOLDS).any()
+        ),
     )

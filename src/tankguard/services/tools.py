@@ -10,11 +10,10 @@ from typing import Any
 from tankguard.analysis.summary import summarize
 from tankguard.bench import loop, recorder
 from tankguard.recording import recover
-from tankguard.services import launcher, task_run
+from tankguard.services import task_run
 
 __all__ = ["add_parsers"]
 
-DEMO_TICKS = 5000
 DEMO_RECORDING = Path("recordings/demo.mcap")
 
 
@@ -32,16 +31,17 @@ def _info(args: argparse.Namespace) -> int:
 
 def _demo(args: argparse.Namespace) -> int:
     print(
-        f"demo: the robot-server, controller and recorder hold the start pose for "
-        f"{DEMO_TICKS / 1000:.0f} s of robot time (lock-step over zenoh on loopback)",
+        "demo: the peg-in-hole task of the thesis (Fig. 7) with the fixed-stiffness baseline: "
+        "robot-server, controller and recorder as processes, lock-step over zenoh on loopback, "
+        "30 s of robot time",
         flush=True,
     )
-    config = launcher.StackConfig(ticks=DEMO_TICKS, output=args.output, overwrite=True)
-    code = launcher.main(config)
-    if code != 0:
-        return code
+    report = task_run.run_task(task_run.TaskRunConfig(output=args.output))
     print("\n".join(summarize(args.output).lines()))
-    return 0
+    print("task:")
+    for key, value in report.as_dict().items():
+        print(f"  {key}: {value}")
+    return 0 if report.task_completed else 2
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -82,7 +82,7 @@ def add_parsers(sub: Any) -> None:
     p.add_argument("file", type=Path)
     p.set_defaults(run=_info)
 
-    p = sub.add_parser("demo", help="run the stack for a few seconds and summarise the recording")
+    p = sub.add_parser("demo", help="the peg-in-hole task end to end, then what was recorded")
     p.add_argument("--output", "-o", type=Path, default=DEMO_RECORDING)
     p.set_defaults(run=_demo)
 
