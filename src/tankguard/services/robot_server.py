@@ -186,12 +186,14 @@ class RobotServer:
         self._world: TypedPublisher | None = None
         self._truth_source: GroundTruthSource | None = None
         if isinstance(backend, GroundTruthSource):
+            # Sent at once like the state ("realtime"): batched, they would wake zenoh's
+            # transmit thread every tick on the CPU the loop shares (measured: ~90 us of RTT).
             self._truth_source = backend
             self._truth = TypedPublisher(
-                session, keys.sim_ground_truth, SimGroundTruth, realtime=False
+                session, keys.sim_ground_truth, SimGroundTruth, realtime=True
             )
             self._world = TypedPublisher(
-                session, keys.sim_world_truth, SimWorldTruth, realtime=False
+                session, keys.sim_world_truth, SimWorldTruth, realtime=True
             )
         hand = backend.hand
         self._gripper = (
