@@ -18,6 +18,7 @@ from rosbags.typesys.store import Typestore
 
 from tankguard.protocol import messages
 from tankguard.protocol.errors import DecodeError
+from tankguard.protocol.fixed_cdr import FixedCodec, build_fixed_codec
 
 __all__ = [
     "MESSAGE_CLASSES",
@@ -98,14 +99,39 @@ def _build_typestore() -> Typestore:
 
 _TYPESTORE: Final = _build_typestore()
 
+# Types without strings or sequences skip rosbags' per-field code; bytes and decoded values are
+# the same (tests/protocol/test_fast_codec.py holds the two paths against each other).
+_FIXED: Final[dict[type, FixedCodec]] = {
+    cls: codec
+    for cls in MESSAGE_CLASSES
+    if (codec := build_fixed_codec(_TYPESTORE, typename_of(cls))) is not None
+}
+
 
 def encode(message: object) -> bytes:
     """The CDR bytes (little endian, with encapsulation header) of a message dataclass."""
+    fixed = _FIXED.get(type(message))
+    if fixed is not None:
+        try:
+            data = fixed.encode(message)
+        except Exception:  # the value does not fit; rosbags below raises its own error
+            data = None
+        if data is not None:
+            return data
     return bytes(_TYPESTORE.serialize_cdr(message, message.__msgtype__))  # type: ignore[attr-defined]
 
 
 def decode(payload: bytes | memoryview, cls: type[M]) -> M:
-    """Decode CDR bytes as cls; raises DecodeError naming the type on any malformed payload."""
+    """Decode CDR bytes as cls; raises DecodeError naming the type on any malformed payload.
+
+    Arrays are read-only views of a bytes payload (writable views of a writable memoryview),
+    as rosbags gives them.
+    """
+    fixed = _FIXED.get(cls)
+    if fixed is not None and fixed.accepts(payload):
+        # Any bytes of the right size are a valid message; the copy that drops the header
+        # keeps the arrays 8-byte aligned, as rosbags' do.
+        return fixed.decode(payload[4:])  # type: ignore[return-value]
     name = typename_of(cls)
     try:
         message = _TYPESTORE.deserialize_cdr(payload, name)
