@@ -65,7 +65,6 @@ _TORQUE_COMMAND: Final = typename_of(TorqueCommand)
 _GRIPPER_STATE_EVERY: Final = 10  # ticks: GripperState at 100 Hz
 
 
-
 class TimingMode(StrEnum):
     """lockstep: wait for each command; realtime: a 1 ms wall-clock period."""
 
