@@ -397,3 +397,10 @@ def test_crossed_collision_thresholds_are_named() -> None:
     data["controller"] = {"collision_behavior": {"lower_force": [50.0] * 6}}
     with pytest.raises(TaskFileError, match=r"controller\.collision_behavior\.lower_force"):
         task_from_mapping(data, check_reachable=False)
+
+
+def test_a_gripper_action_beyond_the_hands_limits_is_named() -> None:
+    data = _minimal()
+    data["phases"][1]["gripper"]["force"] = 500.0
+    with pytest.raises(TaskFileError, match=r"phases\[1\]\.gripper\.force.*\[0, 70"):
+        task_from_mapping(data, check_reachable=False)

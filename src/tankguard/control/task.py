@@ -58,6 +58,9 @@ from tankguard.protocol.robot import (
     DEFAULT_LOWER_TORQUE_THRESHOLDS,
     DEFAULT_UPPER_FORCE_THRESHOLDS,
     DEFAULT_UPPER_TORQUE_THRESHOLDS,
+    GRIPPER_DEFAULT_EPSILON,
+    GRIPPER_MAX_FORCE,
+    GRIPPER_MAX_SPEED,
     HAND_MAX_WIDTH,
     NUM_JOINTS,
     Q_START,
@@ -252,7 +255,12 @@ _ACTION_KEYS: Final[Mapping[GripperActionKind, tuple[tuple[str, ...], tuple[str,
     GripperActionKind.MOVE: (("width", "speed"), ()),
     GripperActionKind.HOMING: ((), ()),
 }
-_DEFAULT_EPSILON: Final = 0.005  # [m] franka_gripper's and GripperGrasp.msg's default
+# The hand's limits, checked where the file is read rather than when the robot refuses.
+_ACTION_LIMITS: Final = {
+    "width": HAND_MAX_WIDTH,
+    "speed": GRIPPER_MAX_SPEED,
+    "force": GRIPPER_MAX_FORCE,
+}
 
 
 @dataclass(frozen=True, slots=True)
@@ -284,7 +292,7 @@ class GripperAction:
         if kind is GripperActionKind.GRASP:
             for name in ("epsilon_inner", "epsilon_outer"):
                 if getattr(self, name) is None:
-                    object.__setattr__(self, name, _DEFAULT_EPSILON)
+                    object.__setattr__(self, name, GRIPPER_DEFAULT_EPSILON)
         for name in ("width", "speed", "force", "epsilon_inner", "epsilon_outer"):
             value = getattr(self, name)
             if name not in required and name not in optional:
@@ -294,10 +302,9 @@ class GripperAction:
             if value is None:
                 raise TaskFileError(f"missing: a {kind.value} action needs {name}", name)
             number = _number(name, value, minimum=0.0, strict=name in {"speed", "force"})
-            if name == "width" and number > HAND_MAX_WIDTH:
-                raise TaskFileError(
-                    f"expected a width in [0, {HAND_MAX_WIDTH}] m, got {value}", name
-                )
+            limit = _ACTION_LIMITS.get(name)
+            if limit is not None and number > limit:
+                raise TaskFileError(f"expected a {name} in [0, {limit}], got {value}", name)
             object.__setattr__(self, name, number)
 
     @classmethod

@@ -13,7 +13,7 @@ from typing import ClassVar, Final
 
 import numpy as np
 
-from tankguard.protocol.robot import NUM_JOINTS, Vector
+from tankguard.protocol.robot import GRIPPER_DEFAULT_EPSILON, NUM_JOINTS, Vector
 
 __all__ = [
     "ERROR_NAMES",
@@ -247,8 +247,8 @@ class GripperGrasp:
     width: float
     speed: float
     force: float
-    epsilon_inner: float = 0.005
-    epsilon_outer: float = 0.005
+    epsilon_inner: float = GRIPPER_DEFAULT_EPSILON
+    epsilon_outer: float = GRIPPER_DEFAULT_EPSILON
 
 
 @dataclass(slots=True)

@@ -21,6 +21,9 @@ __all__ = [
     "DQ_MAX",
     "DTAU_MAX",
     "FINGER_JOINT_NAMES",
+    "GRIPPER_DEFAULT_EPSILON",
+    "GRIPPER_MAX_FORCE",
+    "GRIPPER_MAX_SPEED",
     "HAND_MAX_WIDTH",
     "LOST_COMMANDS_LIMIT",
     "NUM_JOINTS",
@@ -57,6 +60,9 @@ DQ_MAX: Final = _frozen([2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61])  # [rad/
 Q_MIN: Final = _frozen([-2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973])  # [rad]
 Q_MAX: Final = _frozen([2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 2.8973])  # [rad]
 HAND_MAX_WIDTH: Final = 0.08  # [m]
+GRIPPER_MAX_FORCE: Final = 70.0  # [N] the Franka Hand's continuous grasp force
+GRIPPER_MAX_SPEED: Final = 0.1  # [m/s] of the width (frankx's Gripper::max_speed)
+GRIPPER_DEFAULT_EPSILON: Final = 0.005  # [m] libfranka's epsilon_inner and epsilon_outer
 
 # franka_ros's "ready" pose, the start of every task.
 Q_START: Final = _frozen([0.0, -np.pi / 4, 0.0, -3 * np.pi / 4, 0.0, np.pi / 2, np.pi / 4])

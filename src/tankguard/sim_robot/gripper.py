@@ -34,7 +34,7 @@ from dataclasses import dataclass
 from typing import Any, Final
 
 from tankguard.protocol.messages import GripperState
-from tankguard.protocol.robot import HAND_MAX_WIDTH
+from tankguard.protocol.robot import GRIPPER_DEFAULT_EPSILON, GRIPPER_MAX_SPEED, HAND_MAX_WIDTH
 from tankguard.sim_robot.errors import GripperCommandError
 from tankguard.sim_robot.model import (
     CONTROL_TIMESTEP,
@@ -54,8 +54,7 @@ __all__ = [
     "SimGripper",
 ]
 
-GRIPPER_MAX_SPEED: Final = 0.1  # [m/s] of the width
-DEFAULT_EPSILON: Final = 0.005  # [m] libfranka's default epsilon_inner and epsilon_outer
+DEFAULT_EPSILON: Final = GRIPPER_DEFAULT_EPSILON  # [m] libfranka's epsilon_inner/outer
 MOVE_TOLERANCE: Final = 5e-4  # [m] a move or homing has arrived within this of its target
 # The servo's target running this far ahead of the fingers means they are stopped: ~3 N of
 # servo force (kp 1000 N/m), far above the ~0.5 mm lag of a free move at full speed.

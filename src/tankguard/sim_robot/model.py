@@ -25,6 +25,7 @@ from tankguard.protocol.environment import PegInHole
 from tankguard.protocol.robot import (
     ARM_JOINT_NAMES,
     FINGER_JOINT_NAMES,
+    GRIPPER_MAX_FORCE,
     HAND_MAX_WIDTH,
     NUM_JOINTS,
     TCP_FRAME,
@@ -64,7 +65,7 @@ __all__ = [
 CONTROL_TIMESTEP: Final = 1e-3  # [s] one FCI tick = one mj_step
 TCP_OFFSET: Final = 0.1034  # [m] panda_hand_tcp beyond panda_hand, along the hand's z
 URDF_HAND_MASS: Final = 0.73  # [kg] panda_hand in franka_description (fingers apart)
-FINGER_FORCE_LIMIT: Final = 70.0  # [N] the Franka hand's continuous grasp force
+FINGER_FORCE_LIMIT: Final = GRIPPER_MAX_FORCE  # [N] the actuators' range
 FINGER_KP: Final = 1000.0  # [N/m] hand position servo on the finger width
 FINGER_KV: Final = 5.0  # [N s/m] kept small: explicit in the Euler integrator
 # End stops and finger coupling: hard, the stiffest MuJoCo keeps stable at 1 ms ([s], [-]).
