@@ -12,6 +12,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
 from tankguard.protocol.messages import CollisionBehavior
 from tankguard.protocol.robot import (
@@ -100,6 +101,24 @@ class CollisionThresholds:
         )
 
 
+def _contact_and_latch(
+    magnitude: Vector, lower: Vector, upper: Vector, above: npt.NDArray[np.bool_], latched: Vector
+) -> tuple[Vector, bool]:
+    """The contact flags (new array) and whether a not-yet-latched collision crossed upper;
+    latches it in place."""
+    np.greater(magnitude, lower, out=above)
+    contact = above.astype(np.float64)
+    # lower <= upper: nothing above the lower threshold, nothing above the upper one.
+    if not np.count_nonzero(above):
+        return contact, False
+    np.greater(magnitude, upper, out=above)
+    if not np.count_nonzero(above):
+        return contact, False
+    new = bool(np.count_nonzero(latched[above] == 0.0))
+    latched[above] = 1.0
+    return contact, new
+
+
 class CollisionDetector:
     """Contact flags (live) and collision flags (latched) from the robot's external estimates."""
 
@@ -139,23 +158,18 @@ class CollisionDetector:
         that was not latched yet.
         """
         limits = self.thresholds
-        abs_torque = np.abs(tau_ext, out=self._abs_torque)
-        abs_force = np.abs(f_ext, out=self._abs_force)
-        above = np.greater(abs_torque, limits.lower_torque, out=self._above)
-        joint_contact = above.astype(np.float64)
-        new_joint = False
-        # lower <= upper: nothing above the lower threshold, nothing above the upper one.
-        if np.count_nonzero(above):
-            above = np.greater(abs_torque, limits.upper_torque, out=self._above)
-            if np.count_nonzero(above):
-                new_joint = bool(np.count_nonzero(self.joint_collision[above] == 0.0))
-                self.joint_collision[above] = 1.0
-        above_force = np.greater(abs_force, limits.lower_force, out=self._above_force)
-        cartesian_contact = above_force.astype(np.float64)
-        new_cartesian = False
-        if np.count_nonzero(above_force):
-            above_force = np.greater(abs_force, limits.upper_force, out=self._above_force)
-            if np.count_nonzero(above_force):
-                new_cartesian = bool(np.count_nonzero(self.cartesian_collision[above_force] == 0.0))
-                self.cartesian_collision[above_force] = 1.0
+        joint_contact, new_joint = _contact_and_latch(
+            np.abs(tau_ext, out=self._abs_torque),
+            limits.lower_torque,
+            limits.upper_torque,
+            self._above,
+            self.joint_collision,
+        )
+        cartesian_contact, new_cartesian = _contact_and_latch(
+            np.abs(f_ext, out=self._abs_force),
+            limits.lower_force,
+            limits.upper_force,
+            self._above_force,
+            self.cartesian_collision,
+        )
         return joint_contact, cartesian_contact, new_joint, new_cartesian
