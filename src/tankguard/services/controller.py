@@ -23,10 +23,11 @@ from tankguard.control.robot_model import RobotModel
 from tankguard.control.task import Task, default_task, load_task
 from tankguard.protocol.codec import decode, encode
 from tankguard.protocol.errors import DecodeError
-from tankguard.protocol.messages import RobotMode, RobotState, ServiceReply, TorqueCommand
+from tankguard.protocol.messages import RobotMode, RobotState, TorqueCommand
 from tankguard.protocol.transport import TransportConfig, TypedPublisher
 from tankguard.services.errors import ServiceConfigError, ServiceError
 from tankguard.services.gripper_client import GripperClient
+from tankguard.services.queries import read_answer
 from tankguard.services.runtime import ServiceRuntime
 
 __all__ = ["CONTROL_LAWS", "ControllerConfig", "main", "run_controller"]
@@ -79,9 +80,7 @@ def _set_collision_behavior(runtime: ServiceRuntime, law: TaskLaw) -> None:
     request = encode(law.task.controller.collision_behavior.to_message())
     key = runtime.keys.set_collision_behavior
     for reply in runtime.session.get(key, payload=request, timeout=_QUERY_TIMEOUT_S):
-        if reply.ok is None:
-            raise ServiceError(f"set_collision_behavior failed: {reply.err}")
-        answer = decode(reply.ok.payload.to_bytes(), ServiceReply)
+        answer = read_answer(reply)
         if not answer.success:
             raise ServiceError(f"the robot refused the task's thresholds: {answer.error}")
         return

@@ -13,11 +13,11 @@ from typing import Final
 import zenoh
 
 from tankguard.control.task import GripperAction, GripperActionKind
-from tankguard.protocol.codec import decode, encode
-from tankguard.protocol.errors import DecodeError
+from tankguard.protocol.codec import encode
 from tankguard.protocol.keys import RobotKeys
 from tankguard.protocol.messages import GripperGrasp, GripperMove, ServiceReply
 from tankguard.services.errors import ServiceError
+from tankguard.services.queries import read_answer
 
 __all__ = ["GripperClient", "request_payload"]
 
@@ -77,13 +77,8 @@ class GripperClient:
                 continue
             if reply is None:
                 waiting.append((action, replies))
-            elif reply.ok is None:
-                done.append((action, ServiceReply(False, f"gripper query failed: {reply.err}")))
             else:
-                try:
-                    done.append((action, decode(reply.ok.payload.to_bytes(), ServiceReply)))
-                except DecodeError as exc:
-                    done.append((action, ServiceReply(False, str(exc))))
+                done.append((action, read_answer(reply)))
         self._pending = waiting
         for action, answer in done:
             outcome = "done" if answer.success else f"failed: {answer.error}"

@@ -14,12 +14,13 @@ from collections.abc import Callable
 
 import zenoh
 
-from tankguard.protocol.codec import decode, encode
+from tankguard.protocol.codec import decode
 from tankguard.protocol.errors import DecodeError
 from tankguard.protocol.keys import RobotKeys
-from tankguard.protocol.messages import GripperGrasp, GripperMove, GripperState, ServiceReply
-from tankguard.protocol.transport import TypedPublisher, encoding_for
+from tankguard.protocol.messages import GripperGrasp, GripperMove, GripperState
+from tankguard.protocol.transport import TypedPublisher
 from tankguard.services.backend import GripperBackend
+from tankguard.services.queries import answer, named, request_bytes
 
 __all__ = ["GripperServer"]
 
@@ -47,55 +48,42 @@ class GripperServer:
             session.declare_queryable(keys.gripper_stop, self._on_stop),
         ]
 
-    @staticmethod
-    def _reply(query: zenoh.Query, success: bool, error: str = "") -> None:
-        reply = ServiceReply(success=success, error=error)
-        query.reply(query.key_expr, encode(reply), encoding=encoding_for(ServiceReply))
-
     def _start(self, query: zenoh.Query, start: Callable[[], None]) -> None:
-        """Start an action and keep the query to answer when it ends."""
+        """Start an action and keep the query to answer when it ends; a request that does not
+        decode or that the hand refuses is answered at once."""
         try:
             with self._lock:
                 start()
                 previous, self._pending = self._pending, query
         except (DecodeError, ValueError) as exc:
-            self._reply(query, False, f"{type(exc).__name__}: {exc}")
+            answer(query, False, named(exc))
             return
         if previous is not None:
-            self._reply(previous, False, "preempted by a newer gripper request")
-
-    def _payload(self, query: zenoh.Query) -> bytes:
-        return query.payload.to_bytes() if query.payload is not None else b""
+            answer(previous, False, "preempted by a newer gripper request")
 
     def _on_homing(self, query: zenoh.Query) -> None:
         self._start(query, self._backend.start_homing)
 
     def _on_move(self, query: zenoh.Query) -> None:
-        try:
-            request = decode(self._payload(query), GripperMove)
-        except DecodeError as exc:
-            self._reply(query, False, f"DecodeError: {exc}")
-            return
-        self._start(query, lambda: self._backend.start_move(request))
+        self._start(
+            query, lambda: self._backend.start_move(decode(request_bytes(query), GripperMove))
+        )
 
     def _on_grasp(self, query: zenoh.Query) -> None:
-        try:
-            request = decode(self._payload(query), GripperGrasp)
-        except DecodeError as exc:
-            self._reply(query, False, f"DecodeError: {exc}")
-            return
-        self._start(query, lambda: self._backend.start_grasp(request))
+        self._start(
+            query, lambda: self._backend.start_grasp(decode(request_bytes(query), GripperGrasp))
+        )
 
     def _on_stop(self, query: zenoh.Query) -> None:
         with self._lock:
             self._backend.stop()
-        self._reply(query, True)
+        answer(query, True)
 
     def on_tick(self, seq: int, time_ns: int) -> None:
         """After each robot tick (under the robot-server's lock): finish actions, publish."""
         result = self._backend.poll()
         if result is not None and self._pending is not None:
             query, self._pending = self._pending, None
-            self._reply(query, *result)
+            answer(query, *result)
         if seq % self._publish_every == 0:
             self._states.put(self._backend.state(time_ns))

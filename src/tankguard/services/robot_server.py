@@ -24,13 +24,12 @@ from typing import Final
 import numpy as np
 import zenoh
 
-from tankguard.protocol.codec import decode, encode, typename_of
+from tankguard.protocol.codec import decode, typename_of
 from tankguard.protocol.errors import DecodeError
 from tankguard.protocol.messages import (
     CollisionBehavior,
     CommandError,
     RobotState,
-    ServiceReply,
     SimGroundTruth,
     SimWorldTruth,
     TorqueCommand,
@@ -40,12 +39,12 @@ from tankguard.protocol.transport import (
     Role,
     TransportConfig,
     TypedPublisher,
-    encoding_for,
     typename_from_encoding,
 )
 from tankguard.services.backend import GroundTruthSource, RobotBackend
 from tankguard.services.errors import ServiceConfigError
 from tankguard.services.gripper_server import GripperServer
+from tankguard.services.queries import answer, named, request_bytes
 from tankguard.services.runtime import ServiceRuntime, await_tokens
 from tankguard.services.sim_backend import SimBackend
 from tankguard.sim_robot import SimConfig
@@ -207,24 +206,20 @@ class RobotServer:
 
     # --- queries (zenoh threads) -------------------------------------------------------------
 
-    def _reply(self, query: zenoh.Query, reply: ServiceReply) -> None:
-        query.reply(query.key_expr, encode(reply), encoding=encoding_for(ServiceReply))
-
     def _on_collision_behavior(self, query: zenoh.Query) -> None:
-        payload = query.payload.to_bytes() if query.payload is not None else b""
         try:
-            behavior = decode(payload, CollisionBehavior)
+            behavior = decode(request_bytes(query), CollisionBehavior)
             with self._lock:
                 self._backend.set_collision_behavior(behavior)
         except (DecodeError, ValueError) as exc:
-            self._reply(query, ServiceReply(success=False, error=f"{type(exc).__name__}: {exc}"))
+            answer(query, False, named(exc))
             return
-        self._reply(query, ServiceReply(success=True))
+        answer(query, True)
 
     def _on_error_recovery(self, query: zenoh.Query) -> None:
         with self._lock:
             self._backend.automatic_error_recovery()
-        self._reply(query, ServiceReply(success=True))
+        answer(query, True)
 
     # --- the loop ----------------------------------------------------------------------------
 
