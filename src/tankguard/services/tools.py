@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -15,6 +16,16 @@ from tankguard.services import task_run
 __all__ = ["add_parsers"]
 
 DEMO_RECORDING = Path("recordings/demo.mcap")
+
+
+def _print_figures(figures: Mapping[str, object], as_json: bool) -> None:
+    """One JSON object, or one aligned `name: value` line each."""
+    if as_json:
+        print(json.dumps(figures))
+        return
+    width = max(map(len, figures), default=0)
+    for key, value in figures.items():
+        print(f"  {key:>{width}}: {value}")
 
 
 def _recover(args: argparse.Namespace) -> int:
@@ -39,8 +50,7 @@ def _demo(args: argparse.Namespace) -> int:
     report = task_run.run_task(task_run.TaskRunConfig(output=args.output))
     print("\n".join(summarize(args.output).lines()))
     print("task:")
-    for key, value in report.as_dict().items():
-        print(f"  {key}: {value}")
+    _print_figures(report.as_dict(), as_json=False)
     return 0 if report.task_completed else 2
 
 
@@ -49,11 +59,7 @@ def _run(args: argparse.Namespace) -> int:
         controller=args.controller, task=args.task, output=args.output, seed=args.seed
     )
     report = task_run.run_task(config)
-    if args.json:
-        print(json.dumps(report.as_dict()))
-    else:
-        for key, value in report.as_dict().items():
-            print(f"{key:>32}: {value}")
+    _print_figures(report.as_dict(), args.json)
     return 0 if report.task_completed else 2
 
 
@@ -63,11 +69,7 @@ def _bench(args: argparse.Namespace) -> int:
         if args.which == "loop"
         else recorder.run()
     )
-    if args.json:
-        print(json.dumps(figures))
-    else:
-        for key, value in figures.items():
-            print(f"{key:>28}: {value}")
+    _print_figures(figures, args.json)
     return 0
 
 
