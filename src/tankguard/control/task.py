@@ -324,6 +324,12 @@ class GripperAction:
         values = {k: v for k, v in mapping.items() if k != "action"}
         return cls(kind, **values)
 
+    def to_mapping(self) -> dict[str, Any]:
+        """The inline table from_mapping reads back: the action and its keys that are set."""
+        keys = ("width", "speed", "force", "epsilon_inner", "epsilon_outer")
+        set_keys = {k: getattr(self, k) for k in keys if getattr(self, k) is not None}
+        return {"action": self.action.value, **set_keys}
+
 
 @dataclass(frozen=True, slots=True)
 class Phase:

@@ -1,0 +1,208 @@
+"""The plan: the offline task-based optimisation's result (Sec. III-A), as the controller uses it.
+
+Arrays are sampled on the optimiser's grid, times t_s[0] = 0 to the task's end, every dt_s:
+
+- q, dq: the nominal joint trajectory q*(t), dq*(t) [rad, rad/s] (eq. 19's, the task-free
+  term's reference in eq. 26);
+- tau_tb: the task-based torque of eq. (19) [N m], J^T W + G_hat; tau_gravity is the part of
+  it that is the arm's own gravity g(q*), which FCI adds by itself; tau_command =
+  tau_tb - tau_gravity is what a controller sends (it keeps the payload's gravity);
+- stiffness: k_o, k_p, k_v of eq. (15) [N m/rad, N/m, N/m];
+- power = tau_command * dq per joint [W] and energy, its running integral (trapezoidal) from
+  0 [J]: the nominal power and energy E_TB of the commanded torque per joint (Sec. IV);
+- gripper: (time [s], action) of each gripper action, in order.
+
+A plan file is a numpy .npz with these arrays and one JSON metadata entry (format version, the
+task's content hash, the parameters, the solver's status, iterations and each cost term).
+Loading checks the version and, when asked, the task hash, and refuses a mismatch by name.
+"""
+
+from __future__ import annotations
+
+import json
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Final, NamedTuple
+
+import numpy as np
+
+from tankguard.control.errors import ControlError
+from tankguard.control.task import GripperAction
+from tankguard.protocol.robot import Vector
+
+__all__ = [
+    "PLAN_FORMAT_VERSION",
+    "Plan",
+    "PlanFileError",
+    "PlanMismatchError",
+    "PlanSample",
+    "load_plan",
+    "save_plan",
+]
+
+PLAN_FORMAT_VERSION: Final = 1
+_ARRAYS: Final = ("q", "dq", "tau_tb", "tau_gravity", "stiffness")
+_METADATA: Final = "metadata_json"
+
+
+class PlanFileError(ControlError):
+    """A plan file cannot be read: missing, truncated, not a plan, or of another format."""
+
+
+class PlanMismatchError(ControlError):
+    """A plan was made for another task (its content hash differs) or another format version."""
+
+
+class PlanSample(NamedTuple):
+    """The plan at one instant: q*, dq* [rad, rad/s], the torque to command [N m] (without the
+    arm's gravity) and the nominal power of that torque per joint [W]."""
+
+    q: Vector
+    dq: Vector
+    tau_command: Vector
+    power: Vector
+
+
+@dataclass(frozen=True, eq=False)
+class Plan:
+    """A task-based plan; see the module's docstring for the arrays' meaning.
+
+    task_hash: the content hash of the task it was made for (control.task.Task.content_hash);
+    metadata: JSON-serialisable facts (parameters, solver status, iterations, costs).
+    """
+
+    task_hash: str
+    dt_s: float
+    q: Vector
+    dq: Vector
+    tau_tb: Vector
+    tau_gravity: Vector
+    stiffness: Vector
+    gripper: tuple[tuple[float, GripperAction], ...] = ()
+    metadata: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.dt_s) and self.dt_s > 0.0):
+            raise ControlError(f"a plan's dt_s must be > 0, got {self.dt_s}")
+        n = self.q.shape[0]
+        for name in _ARRAYS:
+            array = getattr(self, name)
+            width = 3 if name == "stiffness" else self.q.shape[1]
+            if array.shape != (n, width) or not np.all(np.isfinite(array)):
+                raise ControlError(
+                    f"plan array {name} must be finite of shape ({n}, {width}), got {array.shape}"
+                )
+        if n < 2:
+            raise ControlError(f"a plan needs at least 2 samples, got {n}")
+        times = [t for t, _ in self.gripper]
+        if times != sorted(times):
+            raise ControlError(f"the plan's gripper actions must be in time order, got {times}")
+
+    @property
+    def t_s(self) -> Vector:
+        """The sample times [s]."""
+        return np.arange(self.q.shape[0]) * self.dt_s
+
+    @property
+    def duration_s(self) -> float:
+        """The last sample's time [s]."""
+        return float((self.q.shape[0] - 1) * self.dt_s)
+
+    @property
+    def tau_command(self) -> Vector:
+        """tau_tb without the arm's gravity: what goes to FCI [N m]."""
+        command: Vector = self.tau_tb - self.tau_gravity
+        return command
+
+    @property
+    def power(self) -> Vector:
+        """The commanded torque's nominal power per joint, tau_command * dq [W]."""
+        power: Vector = self.tau_command * self.dq
+        return power
+
+    @property
+    def energy(self) -> Vector:
+        """The running integral of power from 0 per joint (trapezoidal) [J]; energy[-1] = E_TB."""
+        power = self.power
+        steps = 0.5 * (power[1:] + power[:-1]) * self.dt_s
+        energy: Vector = np.vstack((np.zeros((1, power.shape[1])), np.cumsum(steps, axis=0)))
+        return energy
+
+    def sample(self, t_s: float) -> PlanSample:
+        """The plan at t [s], linear between samples, held beyond the ends.
+
+        q* is interpolated as a cubic Hermite curve through the samples' q* and dq*, so that it
+        is consistent with dq*; the torque, dq* and power linearly (both continuous).
+        """
+        last = self.q.shape[0] - 1
+        x = min(max(t_s / self.dt_s, 0.0), float(last))
+        i = min(int(x), last - 1)
+        s = x - i
+        dq0, dq1 = self.dq[i], self.dq[i + 1]
+        h00 = (1.0 + 2.0 * s) * (1.0 - s) ** 2
+        h10 = s * (1.0 - s) ** 2
+        h01 = s * s * (3.0 - 2.0 * s)
+        h11 = s * s * (s - 1.0)
+        q = h00 * self.q[i] + h10 * self.dt_s * dq0 + h01 * self.q[i + 1] + h11 * self.dt_s * dq1
+        dq = (1.0 - s) * dq0 + s * dq1
+        tau0 = self.tau_tb[i] - self.tau_gravity[i]
+        tau1 = self.tau_tb[i + 1] - self.tau_gravity[i + 1]
+        tau = (1.0 - s) * tau0 + s * tau1
+        return PlanSample(q, dq, tau, tau * dq)
+
+
+def save_plan(plan: Plan, path: Path) -> None:
+    """Write the plan to path (.npz), atomically: a reader sees the old file or the new one."""
+    metadata = {
+        "format_version": PLAN_FORMAT_VERSION,
+        "task_hash": plan.task_hash,
+        "dt_s": plan.dt_s,
+        "gripper": [[t, action.to_mapping()] for t, action in plan.gripper],
+        **{"facts": plan.metadata},
+    }
+    arrays = {name: getattr(plan, name) for name in _ARRAYS}
+    path.parent.mkdir(parents=True, exist_ok=True)
+    partial = path.with_name(path.name + ".partial")
+    with partial.open("wb") as stream:
+        np.savez_compressed(stream, **arrays, **{_METADATA: np.array(json.dumps(metadata))})
+    partial.replace(path)
+
+
+def load_plan(path: Path, *, task_hash: str | None = None) -> Plan:
+    """Read a plan; with task_hash, refuse one made for another task (PlanMismatchError)."""
+    try:
+        with np.load(path, allow_pickle=False) as archive:
+            missing = [name for name in (*_ARRAYS, _METADATA) if name not in archive.files]
+            if missing:
+                raise PlanFileError(f"{path} is not a tankguard plan: it lacks {missing}")
+            arrays = {name: np.array(archive[name], dtype=np.float64) for name in _ARRAYS}
+            metadata = json.loads(str(archive[_METADATA]))
+    except FileNotFoundError:
+        raise PlanFileError(f"no plan file at {path}") from None
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile, json.JSONDecodeError) as exc:
+        raise PlanFileError(f"{path} is not a readable plan file ({exc})") from None
+    version = metadata.get("format_version")
+    if version != PLAN_FORMAT_VERSION:
+        raise PlanMismatchError(
+            f"{path} has plan format {version!r}; this tankguard reads format "
+            f"{PLAN_FORMAT_VERSION}: plan the task again"
+        )
+    if task_hash is not None and metadata.get("task_hash") != task_hash:
+        raise PlanMismatchError(
+            f"{path} was planned for task {metadata.get('task_hash')!r}, not for this task "
+            f"({task_hash!r}): plan this task again"
+        )
+    try:
+        gripper = tuple(
+            (float(t), GripperAction.from_mapping(action)) for t, action in metadata["gripper"]
+        )
+        return Plan(
+            task_hash=str(metadata["task_hash"]),
+            dt_s=float(metadata["dt_s"]),
+            gripper=gripper,
+            metadata=dict(metadata.get("facts", {})),
+            **arrays,
+        )
+    except (KeyError, TypeError, ValueError, ControlError) as exc:
+        raise PlanFileError(f"{path} holds an invalid plan ({exc})") from None
