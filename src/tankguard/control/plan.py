@@ -102,7 +102,7 @@ class Plan:
     @property
     def t_s(self) -> Vector:
         """The sample times [s]."""
-        return np.arange(self.q.shape[0]) * self.dt_s
+        return np.arange(self.q.shape[0], dtype=np.float64) * self.dt_s
 
     @property
     def duration_s(self) -> float:
@@ -159,13 +159,14 @@ def save_plan(plan: Plan, path: Path) -> None:
         "task_hash": plan.task_hash,
         "dt_s": plan.dt_s,
         "gripper": [[t, action.to_mapping()] for t, action in plan.gripper],
-        **{"facts": plan.metadata},
+        "facts": plan.metadata,
     }
-    arrays = {name: getattr(plan, name) for name in _ARRAYS}
+    arrays: dict[str, Any] = {name: getattr(plan, name) for name in _ARRAYS}
+    arrays[_METADATA] = np.array(json.dumps(metadata))
     path.parent.mkdir(parents=True, exist_ok=True)
     partial = path.with_name(path.name + ".partial")
     with partial.open("wb") as stream:
-        np.savez_compressed(stream, **arrays, **{_METADATA: np.array(json.dumps(metadata))})
+        np.savez_compressed(stream, **arrays)
     partial.replace(path)
 
 
