@@ -146,7 +146,8 @@ def test_at_a_reached_pose_only_the_payload_term_remains(task: Task, model: Robo
     tau = controller.tick(_state(controller.timeline.ends_ns[0], solutions[0]))
     # (The IK is exact to ~1e-7 m: 2000 N/m makes that ~1e-5 N m.)
     np.testing.assert_allclose(tau, np.zeros(NUM_JOINTS), atol=1e-4)
-    # Long after the task, holding the last pose with the peg: the peg's gravity, nothing else.
+    # Long after the task, holding the last phase's baseline pose (the pre-load the baseline
+    # aims at) with the peg: the peg's gravity, nothing else.
     loaded = model.with_payload(task.environment.peg_mass, peg_com_in_tcp(task))
     q = solutions[-1]
     for k in range(10):
@@ -157,7 +158,7 @@ def test_at_a_reached_pose_only_the_payload_term_remains(task: Task, model: Robo
 
 
 def _postures(task: Task, model: RobotModel) -> tuple[Vector, ...]:
-    return phase_joint_positions(task, model)
+    return phase_joint_positions(task, model, baseline=True)
 
 
 def test_the_torque_rate_is_clipped(task: Task, model: RobotModel) -> None:

@@ -108,15 +108,18 @@ def test_the_default_poses_follow_from_the_environment(task: Task) -> None:
     np.testing.assert_allclose(
         contact.position, (*world.block_xy, world.plate_rest[2] + peg_below_tcp)
     )
-    # The compress pose is the virtual frame's target: where the baseline's stiffness balances
-    # the spring 10 mm down (force balance k_t (z - z_v) = k_s (z_contact - z)).
-    compressed = task.pose(task.phases[6].pose)
+    # The compress pose is the spring 10 mm down; the baseline aims its virtual frame at a
+    # pre-load pose, where its stiffness balances the spring 10 mm down (force balance
+    # k_t (z - z_v) = k_s (z_contact - z)).
+    compressed = task.phase_pose(6)
+    assert contact.position[2] - compressed.position[2] == pytest.approx(0.010, abs=1e-12)
     k_t = task.controller.baseline.translational_stiffness
     k_s = world.spring_stiffness
-    z_v = compressed.position[2]
+    z_v = task.baseline_pose(6).position[2]
     z_eq = (k_t * z_v + k_s * contact.position[2]) / (k_t + k_s)
     assert contact.position[2] - z_eq == pytest.approx(0.010, abs=2e-4)
     np.testing.assert_allclose(compressed.position[:2], contact.position[:2])
+    assert task.baseline_pose(7) == task.baseline_pose(6)
     above_hole = task.pose(task.phases[4].pose)
     assert above_hole.position[2] - peg_below_tcp > world.hole_top[2]  # peg clears the block
 

@@ -12,7 +12,7 @@ Per tick (state.time is the clock, counted from the first state):
    rests, and would drag against every planned motion), with the sign that dissipates.
 4. A joint posture term in the Jacobian's null space, tau_ns = (I - J^T J^+T) (k_ns (q_p - q)
    - b_ns dq), keeps the redundant arm's elbow from drifting: q_p moves minimum-jerk between the
-   IK solutions of the phases' poses (task.phase_joint_positions), with the same profile as
+   IK solutions of the poses it aims at (task.phase_joint_positions), with the same profile as
    the virtual frame, so it never fights the spring.
 5. After a grasp, the grasped peg's gravity, g_with_peg(q) - g(q), fades in over payload_ramp
    (the robot compensates only the gravity of what its own model knows); after a move or homing
@@ -115,8 +115,8 @@ class BaselineController:
         self._b_null = parameters.nullspace_damping
         self._max_step = parameters.max_torque_step
         self._ramp_ns = round(parameters.payload_ramp * 1e9)
-        self._targets = [task.phase_pose(i).transform() for i in range(len(task.phases))]
-        self._postures = phase_joint_positions(task, self._model, q_start)
+        self._targets = [task.baseline_pose(i).transform() for i in range(len(task.phases))]
+        self._postures = phase_joint_positions(task, self._model, q_start, baseline=True)
         self._payload_events = self._payload_schedule()
         self._tau_max = np.array(TAU_MAX)
         self._projector_damping = _PROJECTOR_DAMPING * np.eye(6)

@@ -18,6 +18,12 @@ A task is TOML (the shipped default: ``tasks/peg_in_hole.toml`` beside this modu
     [environment]                              # protocol.environment.PegInHole's keys
     [controller]                               # Tables I and II, see ControllerParameters
     [controller.baseline]                      # the fixed-stiffness baseline, BaselineParameters
+    [controller.planning]                      # the task-based optimisation, PlanningParameters
+
+A phase may name a ``baseline_pose``: where the fixed-stiffness baseline aims its virtual frame
+instead of ``pose`` (a pre-load: to push with a given force, a fixed spring must aim past the
+target); the optimised plan always aims at ``pose``, the target itself, and chooses its
+stiffness to get there.
 
 Gripper actions: ``grasp`` (width, speed, force required; epsilon_inner, epsilon_outer default
 0.005 m), ``move`` (width, speed), ``homing`` (no keys). rpy is roll about x, then pitch about
@@ -339,10 +345,13 @@ class Phase:
     pose: str
     duration: float
     gripper: GripperAction | None = None
+    baseline_pose: str | None = None
 
     def __post_init__(self) -> None:
         _string("name", self.name)
         _string("pose", self.pose)
+        if self.baseline_pose is not None:
+            _string("baseline_pose", self.baseline_pose)
         object.__setattr__(
             self, "duration", _number("duration", self.duration, minimum=0.0, strict=True)
         )
@@ -352,7 +361,9 @@ class Phase:
     @classmethod
     def from_mapping(cls, mapping: Mapping[str, Any]) -> Phase:
         """From one [[phases]] table."""
-        _reject_unknown(mapping, ("name", "pose", "duration", "gripper"), "a phase")
+        _reject_unknown(
+            mapping, ("name", "pose", "duration", "gripper", "baseline_pose"), "a phase"
+        )
         _require(mapping, "name", "a phase", " (a string)")
         _require(mapping, "pose", "a phase", " (a name from [poses])")
         _require(mapping, "duration", "a phase", " (a number > 0 [s])")
@@ -360,7 +371,10 @@ class Phase:
         if "gripper" in mapping:
             with _within("gripper"):
                 gripper = GripperAction.from_mapping(_table("", mapping["gripper"]))
-        return cls(mapping["name"], mapping["pose"], mapping["duration"], gripper)
+        return cls(
+            mapping["name"], mapping["pose"], mapping["duration"], gripper,
+            mapping.get("baseline_pose"),
+        )
 
     @property
     def duration_ns(self) -> int:
@@ -414,6 +428,80 @@ class BaselineParameters:
         """From [controller.baseline]; every key optional."""
         _reject_unknown(
             mapping, tuple(f.name for f in dataclasses.fields(cls)), "[controller.baseline]"
+        )
+        return cls(**mapping)
+
+
+class MetabolicCost(StrEnum):
+    """per_joint: eq. (4.1), sum_j int (C tau_j^2 + tau_j dq_j)^+ dt (the physical one, chapter
+    4.2); summed: eqs. (22)-(24), int sum_j C tau_j^2 + (sum_j tau_j dq_j)^+ dt (the paper's)."""
+
+    PER_JOINT = "per_joint"
+    SUMMED = "summed"
+
+
+@dataclass(frozen=True, slots=True)
+class PlanningParameters:
+    """The task-based optimisation's settings beyond Table I (control.planning).
+
+    dt [s]: the optimiser's time step (the plan's sample period), in (0, 0.05].
+    jerk_derivative: 3 penalises the joints' jerk in J_j (eq. 21's stated intent), 2 their
+        acceleration (eq. 21's formula as printed).
+    metabolic_cost: which J_m, see MetabolicCost (per_joint, eq. 4.1, by default).
+    rotational_k_min, rotational_k_max [N m/rad]: bounds on k_o. Table I's k-/k+ are in N/m,
+        for the translational k_p and k_v; a rotational stiffness of 1e5 N m/rad is beyond what
+        the Panda's joints can render.
+    position_tolerance [m]: the TCP's largest distance from each phase's target at its end,
+        a constraint; a plan that cannot meet it is not a plan.
+    torque_rate_limit [N m/s]: the plan's joint torques change at most this fast (Franka:
+        1000); excess is penalised with torque_rate_weight.
+    max_iterations: the solver's iteration budget.
+    """
+
+    dt: float = 0.01
+    jerk_derivative: int = 3
+    metabolic_cost: MetabolicCost = MetabolicCost.PER_JOINT
+    rotational_k_min: float = 1.0
+    rotational_k_max: float = 300.0
+    position_tolerance: float = 0.002
+    torque_rate_limit: float = 1000.0
+    torque_rate_weight: float = 1e-3
+    max_iterations: int = 200
+
+    def __post_init__(self) -> None:
+        for name in ("dt", "rotational_k_min", "rotational_k_max", "position_tolerance",
+                     "torque_rate_limit"):
+            number = _number(name, getattr(self, name), minimum=0.0, strict=True)
+            object.__setattr__(self, name, number)
+        weight = _number("torque_rate_weight", self.torque_rate_weight, minimum=0.0)
+        object.__setattr__(self, "torque_rate_weight", weight)
+        if self.dt > 0.05:
+            raise TaskFileError(f"expected a step in (0, 0.05] s, got {self.dt}", "dt")
+        if self.jerk_derivative not in (2, 3):
+            raise TaskFileError(
+                f"expected 2 (acceleration) or 3 (jerk), got {self.jerk_derivative!r}",
+                "jerk_derivative",
+            )
+        try:
+            object.__setattr__(self, "metabolic_cost", MetabolicCost(self.metabolic_cost))
+        except ValueError:
+            raise TaskFileError(
+                f"expected one of {[m.value for m in MetabolicCost]}, got {self.metabolic_cost!r}",
+                "metabolic_cost",
+            ) from None
+        if self.rotational_k_min >= self.rotational_k_max:
+            raise TaskFileError(
+                f"expected rotational_k_min < rotational_k_max = {self.rotational_k_max}, got "
+                f"{self.rotational_k_min}",
+                "rotational_k_min",
+            )
+        _integer("max_iterations", self.max_iterations, minimum=1)
+
+    @classmethod
+    def from_mapping(cls, mapping: Mapping[str, Any]) -> PlanningParameters:
+        """From [controller.planning]; every key optional."""
+        _reject_unknown(
+            mapping, tuple(f.name for f in dataclasses.fields(cls)), "[controller.planning]"
         )
         return cls(**mapping)
 
@@ -475,6 +563,7 @@ class ControllerParameters:
     b_tf [N m s/rad]: the task-free damping B_TF; b_drain [N m s/rad]: the drain phase's.
     e_tf [J]: the task-free energy per joint's tank, the initial content (Fig. 11: 0.65 J).
     baseline: the fixed-stiffness baseline controller's parameters.
+    planning: the task-based optimisation's settings beyond Table I.
     collision_behavior: the robot's contact and collision thresholds for the run.
     """
 
@@ -493,6 +582,7 @@ class ControllerParameters:
     b_drain: float = 40.0
     e_tf: float = 0.65
     baseline: BaselineParameters = field(default_factory=BaselineParameters)
+    planning: PlanningParameters = field(default_factory=PlanningParameters)
     collision_behavior: CollisionBehaviorParameters = field(
         default_factory=CollisionBehaviorParameters
     )
@@ -522,6 +612,9 @@ class ControllerParameters:
         if "baseline" in values:
             with _within("baseline"):
                 values["baseline"] = BaselineParameters.from_mapping(_table("", values["baseline"]))
+        if "planning" in values:
+            with _within("planning"):
+                values["planning"] = PlanningParameters.from_mapping(_table("", values["planning"]))
         if "collision_behavior" in values:
             with _within("collision_behavior"):
                 values["collision_behavior"] = CollisionBehaviorParameters.from_mapping(
@@ -566,11 +659,13 @@ class Task:
                     f"phases[{i}].name",
                 )
             phase_names.append(phase.name)
-            if phase.pose not in names:
-                raise TaskFileError(
-                    f"no pose named {phase.pose!r}; the poses are: {', '.join(names)}",
-                    f"phases[{i}].pose",
-                )
+            for key in ("pose", "baseline_pose"):
+                pose_name = getattr(phase, key)
+                if pose_name is not None and pose_name not in names:
+                    raise TaskFileError(
+                        f"no pose named {pose_name!r}; the poses are: {', '.join(names)}",
+                        f"phases[{i}].{key}",
+                    )
         object.__setattr__(self, "content_hash", _content_hash(self))
 
     def pose(self, name: str) -> Pose:
@@ -584,6 +679,11 @@ class Task:
     def phase_pose(self, index: int) -> Pose:
         """The target pose of phase index."""
         return self.pose(self.phases[index].pose)
+
+    def baseline_pose(self, index: int) -> Pose:
+        """Where the baseline aims phase index's virtual frame: its baseline_pose, or its pose."""
+        phase = self.phases[index]
+        return self.pose(phase.pose if phase.baseline_pose is None else phase.baseline_pose)
 
     @property
     def duration(self) -> float:
@@ -703,9 +803,10 @@ def _solve(model: RobotModel, pose: Pose, seed: Vector, where: str) -> Vector:
 
 
 def phase_joint_positions(
-    task: Task, model: RobotModel, q_start: Vector = Q_START
+    task: Task, model: RobotModel, q_start: Vector = Q_START, *, baseline: bool = False
 ) -> tuple[Vector, ...]:
-    """Joint positions [rad] reaching each phase's pose, each IK seeded with the previous one.
+    """Joint positions [rad] reaching each phase's pose (with baseline, the pose the baseline
+    aims at), each IK seeded with the previous one.
 
     Chaining the seeds keeps consecutive solutions on one branch of the redundant arm, as the
     motion will be. Raises TaskFileError (key ``poses.NAME``) for an unreachable pose.
@@ -713,7 +814,8 @@ def phase_joint_positions(
     solutions: list[Vector] = []
     seed = np.array(q_start, dtype=np.float64)
     for i, phase in enumerate(task.phases):
-        seed = _solve(model, task.pose(phase.pose), seed, f"phases[{i}] {phase.name!r}")
+        pose = task.baseline_pose(i) if baseline else task.phase_pose(i)
+        seed = _solve(model, pose, seed, f"phases[{i}] {phase.name!r}")
         solutions.append(seed)
     return tuple(solutions)
 
