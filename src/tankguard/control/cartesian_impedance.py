@@ -25,19 +25,27 @@ The result excludes the arm's gravity, as every ControlLaw's: the robot adds it.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Final
 
 import numpy as np
 
+from tankguard.control.payload import PayloadSchedule
 from tankguard.control.robot_model import RobotModel
 from tankguard.control.spatial_spring import SpatialSpring
 from tankguard.control.task import GripperAction, GripperActionKind, Task, phase_joint_positions
 from tankguard.control.timeline import PhaseTimeline
-from tankguard.control.virtual_frame import VirtualFrameTrajectory, minimum_jerk
+from tankguard.control.virtual_frame import VirtualFrameSample, VirtualFrameTrajectory
 from tankguard.protocol.messages import RobotState
 from tankguard.protocol.robot import NUM_JOINTS, Q_START, TAU_MAX, Vector
 
-__all__ = ["BaselineController", "peg_com_in_tcp", "relative_pose", "spring_joint_torque"]
+__all__ = [
+    "BaselineController",
+    "peg_com_in_tcp",
+    "posture_reference",
+    "relative_pose",
+    "spring_joint_torque",
+]
 
 # Regularises J J^T of the null-space projector near singularities; J's singular values are
 # O(0.1-1) m in the task's workspace, so it changes nothing there.
@@ -84,6 +92,17 @@ def spring_joint_torque(
     return jacobian.T @ wrench, wrench
 
 
+def posture_reference(
+    frame: VirtualFrameSample, q_start: Vector, postures: Sequence[Vector]
+) -> Vector:
+    """The null-space posture at the frame's instant: from the previous phase's IK solution
+    (q_start in the first) to this phase's, with the frame's minimum-jerk progress."""
+    index = frame.phase
+    posture_from = q_start if index == 0 else postures[index - 1]
+    reference: Vector = posture_from + frame.s * (postures[index] - posture_from)
+    return reference
+
+
 class BaselineController:
     """The fixed-stiffness Cartesian impedance law over a task (a ControlLaw).
 
@@ -114,30 +133,12 @@ class BaselineController:
         self._k_null = parameters.nullspace_stiffness
         self._b_null = parameters.nullspace_damping
         self._max_step = parameters.max_torque_step
-        self._ramp_ns = round(parameters.payload_ramp * 1e9)
         self._targets = [task.baseline_pose(i).transform() for i in range(len(task.phases))]
         self._postures = phase_joint_positions(task, self._model, q_start, baseline=True)
-        self._payload_events = self._payload_schedule()
+        self._payload = PayloadSchedule(self._timeline, round(parameters.payload_ramp * 1e9))
         self._tau_max = np.array(TAU_MAX)
         self._projector_damping = _PROJECTOR_DAMPING * np.eye(6)
         self.reset()
-
-    def _payload_schedule(self) -> list[tuple[int, float, float]]:
-        """(time [ns], weight then, weight aimed at) of each grasp and release, in order."""
-        schedule: list[tuple[int, float, float]] = []
-        weight = 0.0
-        for phase, end in zip(self._timeline.phases, self._timeline.ends_ns, strict=True):
-            action = phase.gripper
-            if action is None:
-                continue
-            target = 1.0 if action.action is GripperActionKind.GRASP else 0.0
-            if schedule:
-                # The weight at this event, should the previous ramp not have finished.
-                t0, w0, w1 = schedule[-1]
-                s, _ = minimum_jerk((end - t0) / self._ramp_ns)
-                weight = w0 + (w1 - w0) * s
-            schedule.append((end, weight, target))
-        return schedule
 
     def reset(self) -> None:
         """Forget the clock and the start pose: the next state starts the task again."""
@@ -176,13 +177,7 @@ class BaselineController:
 
     def payload_weight(self, t: int) -> float:
         """How much of the peg's gravity is compensated at t [ns], in [0, 1]."""
-        weight = 0.0
-        for event_time, start, target in self._payload_events:
-            if t <= event_time:
-                break
-            s, _ = minimum_jerk((t - event_time) / self._ramp_ns)
-            weight = start + (target - start) * s
-        return weight
+        return self._payload.weight(t)
 
     def spring_energy(self) -> float:
         """The Cartesian spring's potential energy at the last tick [J]."""
@@ -215,9 +210,7 @@ class BaselineController:
         self._T_world_tcp = T_world_tcp
 
         # Null-space posture, minimum-jerk between the phases' IK solutions.
-        index = frame.phase
-        posture_from = self._posture_start if index == 0 else self._postures[index - 1]
-        posture = posture_from + frame.s * (self._postures[index] - posture_from)
+        posture = posture_reference(frame, self._posture_start, self._postures)
         tau_posture = self._k_null * (posture - q) - self._b_null * dq
         tau += tau_posture - jacobian.T @ np.linalg.solve(
             jacobian @ jacobian.T + self._projector_damping, jacobian @ tau_posture

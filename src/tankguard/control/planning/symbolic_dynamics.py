@@ -63,8 +63,12 @@ def _bodies(model: pin.Model) -> list[_Body]:
         inertia = model.inertias[i]
         bodies.append(
             _Body(
-                np.array(placement.rotation), np.array(placement.translation), _AXES[kind],
-                float(inertia.mass), np.array(inertia.lever), np.array(inertia.inertia),
+                np.array(placement.rotation),
+                np.array(placement.translation),
+                _AXES[kind],
+                float(inertia.mass),
+                np.array(inertia.lever),
+                np.array(inertia.inertia),
             )
         )
     return bodies
@@ -111,13 +115,16 @@ class SymbolicArm:
         def about_origin(mass: float, com: np.ndarray, inertia: np.ndarray) -> np.ndarray:
             return inertia + mass * (float(com @ com) * np.eye(3) - np.outer(com, com))
 
-        bare = (body.mass, body.mass * body.com, about_origin(body.mass, body.com, body.inertia))
+        mass = ca.SX(body.mass)
+        first = ca.SX(body.mass * body.com)
+        second = ca.SX(about_origin(body.mass, body.com, body.inertia))
         if index < len(self._bodies) - 1:
-            return ca.SX(bare[0]), ca.SX(bare[1]), ca.SX(bare[2])
+            return mass, first, second
         m, c, inertia = self._loaded_last
-        loaded = (m, m * c, about_origin(m, c, inertia))
-        return tuple(  # type: ignore[return-value]
-            (1 - weight) * ca.SX(b) + weight * ca.SX(lo) for b, lo in zip(bare, loaded, strict=True)
+        return (
+            (1 - weight) * mass + weight * m,
+            (1 - weight) * first + weight * ca.SX(m * c),
+            (1 - weight) * second + weight * ca.SX(about_origin(m, c, inertia)),
         )
 
     def _placements(self, q: ca.SX) -> list[tuple[ca.SX, ca.SX]]:

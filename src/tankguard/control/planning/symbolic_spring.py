@@ -33,7 +33,5 @@ def spring_wrench(k: ca.SX, R: ca.SX, p: ca.SX) -> ca.SX:
     p_skew = ca.skew(p)
     R_T_p = ca.mtimes(R.T, p_skew)
     torque = -2.0 * _vee_as(ca.mtimes(G_o, R)) - _vee_as(ca.mtimes([G_t, R_T_p, p_skew, R]))
-    force = -ca.mtimes(R.T, _vee_as(ca.mtimes(G_t, p_skew))) - _vee_as(
-        ca.mtimes([G_t, R_T_p, R])
-    )
+    force = -ca.mtimes(R.T, _vee_as(ca.mtimes(G_t, p_skew))) - _vee_as(ca.mtimes([G_t, R_T_p, R]))
     return ca.vertcat(torque, force)

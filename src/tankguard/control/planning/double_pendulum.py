@@ -1,0 +1,102 @@
+"""The thesis's double-pendulum case study (Sec. 1.5.5) as a small planning problem.
+
+Two 0.5 m links of 1 kg (uniform rods) hang from revolute joints about y, swinging in the
+vertical x-z plane, the TCP at the second link's tip. The task: two 1.5 s phases to two poses
+the arm can reach exactly (taken from its forward kinematics), 10 stiffness coefficients per
+curve, the optimiser's full cost and machinery; it solves in seconds, so tests exercise the
+whole optimisation on it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from typing import Final
+
+import numpy as np
+import pinocchio as pin
+
+from tankguard.control.planning.problem import PlanningProblem, StiffnessBounds
+from tankguard.control.task import ControllerParameters, Phase, PlanningParameters, Pose, Task
+from tankguard.control.timeline import PhaseTimeline
+from tankguard.control.virtual_frame import VirtualFrameTrajectory
+from tankguard.protocol.robot import Vector
+
+__all__ = ["LINK_LENGTH", "LINK_MASS", "double_pendulum_model", "double_pendulum_problem"]
+
+LINK_LENGTH: Final = 0.5  # [m]
+LINK_MASS: Final = 1.0  # [kg]
+TIP_FRAME: Final = "tip"
+_START: Final = (0.3, 0.6)  # [rad]
+_TARGETS: Final = ((0.9, 0.2), (0.5, 1.1))  # [rad]: the poses are where these put the tip
+_DURATION: Final = 1.5  # [s] a phase
+
+
+def double_pendulum_model() -> pin.Model:
+    """The pendulum as a pinocchio model, its tip frame TIP_FRAME."""
+    model = pin.Model()
+    rod = pin.Inertia.FromCylinder(LINK_MASS, 0.01, LINK_LENGTH)
+    # The cylinder's axis is z: the links hang along -z from each joint.
+    inertia = pin.Inertia(rod.mass, np.array([0.0, 0.0, -LINK_LENGTH / 2]), rod.inertia)
+    parent = 0
+    placement = pin.SE3.Identity()
+    for i in range(2):
+        parent = model.addJoint(parent, pin.JointModelRY(), placement, f"joint{i + 1}")
+        model.appendBodyToJoint(parent, inertia, pin.SE3.Identity())
+        placement = pin.SE3(np.eye(3), np.array([0.0, 0.0, -LINK_LENGTH]))
+    model.addFrame(pin.Frame(TIP_FRAME, parent, 0, placement, pin.FrameType.OP_FRAME))
+    return model
+
+
+def _tip(model: pin.Model, q: Vector) -> Vector:
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, q)
+    return np.array(data.oMf[model.getFrameId(TIP_FRAME)].homogeneous)
+
+
+def double_pendulum_problem(
+    parameters: PlanningParameters | None = None, *, k_max: float = 1e4
+) -> PlanningProblem:
+    """The case study; planning parameters as given (default: PlanningParameters's)."""
+    model = double_pendulum_model()
+    q0 = np.array(_START)
+    targets = tuple(_tip(model, np.array(q)) for q in _TARGETS)
+    poses = tuple(
+        Pose(f"pose{i}", tuple(T[:3, 3]), tuple(pin.Quaternion(T[:3, :3]).coeffs()[[3, 0, 1, 2]]))
+        for i, T in enumerate(targets)
+    )
+    phases = tuple(Phase(f"phase{i}", pose.name, _DURATION) for i, pose in enumerate(poses))
+    planning = parameters if parameters is not None else PlanningParameters()
+    controller = replace(
+        ControllerParameters(), t_final=2 * _DURATION, n_coefs=10, k_max=k_max, planning=planning
+    )
+    task = Task("double_pendulum", poses, phases, controller=controller)
+    dt = planning.dt
+    timeline = PhaseTimeline(task)
+    frame = VirtualFrameTrajectory(timeline, [pose.transform() for pose in poses], _tip(model, q0))
+    n_steps = round(2 * _DURATION / dt)
+    samples = [frame.at(round(k * dt * 1e9)) for k in range(n_steps + 1)]
+    return PlanningProblem(
+        name=task.name,
+        task_hash=task.content_hash,
+        bare=model,
+        loaded=None,
+        tcp_frame=TIP_FRAME,
+        q0=q0,
+        dt=dt,
+        frame_rotation=np.array([s.T_world_v[:3, :3] for s in samples]),
+        frame_position=np.array([s.T_world_v[:3, 3] for s in samples]),
+        frame_twist=np.array([s.twist for s in samples]),
+        posture=np.tile(q0, (n_steps + 1, 1)),
+        payload=np.zeros(n_steps + 1),
+        phase_end_steps=tuple(round(end * 1e-9 / dt) for end in timeline.ends_ns),
+        targets=tuple(pose.transform() for pose in poses),
+        parameters=controller,
+        bounds=StiffnessBounds(
+            (planning.rotational_k_min, controller.k_min, controller.k_min),
+            (planning.rotational_k_max, controller.k_max, controller.k_max),
+        ),
+        # m of eq. (16): both links' mass at the tip, their inertia about the first joint.
+        damping_mass=(2 * LINK_MASS * (2 * LINK_LENGTH) ** 2, 2 * LINK_MASS),
+        nullspace=(0.0, 0.0),
+        initial_stiffness=(10.0, 200.0, 200.0),
+    )
