@@ -18,7 +18,7 @@ services:
     <<: *service
     command:
       - robot-server
-      - --robot=${TANKGUARD_ROBOT:-panda}
+      - --robot-name=${TANKGUARD_ROBOT_NAME:-panda}
       - --mode=${TANKGUARD_MODE:-realtime}
       - --zenoh-config=/etc/tankguard/zenoh-hub.json5
       - --listen=${TANKGUARD_LISTEN:-tcp/0.0.0.0:7447}
@@ -29,7 +29,7 @@ services:
     depends_on: [robot-server]
     command:
       - controller
-      - --robot=${TANKGUARD_ROBOT:-panda}
+      - --robot-name=${TANKGUARD_ROBOT_NAME:-panda}
       - --zenoh-config=/etc/tankguard/zenoh-client.json5
       - --connect=${TANKGUARD_CONNECT:-tcp/robot-server:7447}
 

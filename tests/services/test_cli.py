@@ -67,3 +67,21 @@ def test_the_loop_shares_one_cpu_and_the_recorder_gets_the_rest() -> None:
     assert plan["robot-server"] == plan["controller"] == {0}
     assert plan["recorder"] == {1, 2}
     assert cpu_plan(names, {3}) == {}
+
+
+@pytest.mark.parametrize("command", ["controller", "recorder"])
+def test_the_old_naming_flag_is_refused_not_taken_for_robot_name(command: str) -> None:
+    # `--robot` chooses the robot-server's backend; on the other services it must not pass
+    # as an abbreviation of --robot-name and silently pick another key space.
+    result = _run(command, "--robot", "fci")
+    assert result.returncode == 2
+    assert "unrecognized arguments: --robot fci" in result.stderr
+
+
+def test_an_old_robot_key_in_a_config_table_is_named(tmp_path: Path) -> None:
+    config = tmp_path / "old.toml"
+    config.write_text('[controller]\nrobot = "panda"\n')
+    result = _run("controller", "--config", str(config))
+    assert result.returncode == 1
+    assert "unknown key(s) ['robot']" in result.stderr
+    assert "robot_name" in result.stderr

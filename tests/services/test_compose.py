@@ -18,10 +18,10 @@ def test_each_compose_service_runs_an_existing_subcommand() -> None:
     assert set(services) == {"robot-server", "controller", "recorder"}
     parser = build_parser()
     for name, service in services.items():
-        command = [arg.replace("${TANKGUARD_ROBOT:-panda}", "panda") for arg in service["command"]]
+        # Each ${VARIABLE:-default} as compose substitutes it when VARIABLE is unset.
         command = [
             arg.split("=", 1)[0] + "=" + arg.split(":-", 1)[1].rstrip("}") if ":-" in arg else arg
-            for arg in command
+            for arg in service["command"]
         ]
         args = parser.parse_args(command)
         assert args.command == name

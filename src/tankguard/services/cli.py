@@ -25,10 +25,20 @@ __all__ = ["build_parser", "main"]
 _ZENOH_KEYS = {"config_file", "connect", "listen"}
 
 
+class _ExactParser(argparse.ArgumentParser):
+    """Flags by their full names only: `--robot` (the backend) never passes for `--robot-name`."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        kwargs.setdefault("allow_abbrev", False)
+        super().__init__(*args, **kwargs)
+
+
 def _add_common(parser: argparse.ArgumentParser, *, robot: bool = True) -> None:
     parser.add_argument("--config", type=Path, help="tankguard TOML file (one table per service)")
     if robot:
-        parser.add_argument("--robot", help="robot name in the key space (default: panda)")
+        parser.add_argument(
+            "--robot-name", help="the robot's name: keys under tankguard/NAME/ (default: panda)"
+        )
     zenoh = parser.add_argument_group("zenoh")
     zenoh.add_argument("--zenoh-config", type=Path, help="zenoh JSON5 configuration file")
     zenoh.add_argument("--connect", action="append", default=[], help="endpoint to connect to")
@@ -71,7 +81,7 @@ def _robot_server(args: argparse.Namespace) -> int:
         args,
         "robot_server",
         {
-            "robot": args.robot,
+            "robot_name": args.robot_name,
             "mode": args.mode,
             "ticks": args.ticks,
             "stats_file": args.stats,
@@ -90,7 +100,7 @@ def _controller(args: argparse.Namespace) -> int:
         controller.ControllerConfig,
         args,
         "controller",
-        {"robot": args.robot, "law": args.law},
+        {"robot_name": args.robot_name, "law": args.law},
         nested=set(),
     )
     config = controller.ControllerConfig(**values, transport=_transport(args, Role.CLIENT))
@@ -102,7 +112,7 @@ def _recorder(args: argparse.Namespace) -> int:
         recorder.RecorderConfig,
         args,
         "recorder",
-        {"robot": args.robot, "output": args.output, "overwrite": args.overwrite or None},
+        {"robot_name": args.robot_name, "output": args.output, "overwrite": args.overwrite or None},
         nested=set(),
     )
     if "output" in values:
@@ -113,7 +123,7 @@ def _recorder(args: argparse.Namespace) -> int:
 
 def _up(args: argparse.Namespace) -> int:
     config = launcher.StackConfig(
-        robot=args.robot or "panda",
+        robot_name=args.robot_name or "panda",
         mode=args.mode or "lockstep",
         ticks=args.ticks,
         output=args.output,
@@ -128,8 +138,10 @@ def _up(args: argparse.Namespace) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
-    parser = argparse.ArgumentParser(prog="tankguard", description=__doc__.splitlines()[0])
-    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    parser = _ExactParser(prog="tankguard", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(
+        dest="command", required=True, metavar="COMMAND", parser_class=_ExactParser
+    )
 
     p = sub.add_parser("robot-server", help="the emulated Franka robot (the zenoh hub)")
     _add_common(p)
@@ -153,7 +165,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("up", help="robot-server, controller and recorder as processes")
     p.add_argument("--config", type=Path, help="tankguard TOML file handed to every service")
-    p.add_argument("--robot")
+    p.add_argument("--robot-name", help="the robot's name in the key space (default: panda)")
     p.add_argument("--mode", choices=[m.value for m in robot_server.TimingMode])
     p.add_argument("--ticks", type=int, help="end the run after this many ticks")
     p.add_argument("--output", "-o", type=Path, default=Path("recordings/run.mcap"))

@@ -38,10 +38,10 @@ _QUERY_TIMEOUT_S: Final = 10.0
 
 @dataclass(frozen=True)
 class ControllerConfig:
-    """robot: the robot's name in the key space; law: a name of CONTROL_LAWS; task: the task
+    """robot_name: the robot's name in the key space; law: a name of CONTROL_LAWS; task: the task
     file of a task-running law (None: the shipped peg-in-hole task)."""
 
-    robot: str = "panda"
+    robot_name: str = "panda"
     law: str = "hold"
     task: Path | None = None
     transport: TransportConfig = field(default_factory=TransportConfig)
@@ -127,5 +127,5 @@ def run_controller(runtime: ServiceRuntime, law: ControlLaw) -> None:
 def main(config: ControllerConfig) -> int:
     """Run the controller service until SIGINT/SIGTERM; the exit code."""
     law = CONTROL_LAWS[config.law](config)
-    with ServiceRuntime(SERVICE, config.robot, config.transport) as runtime:
+    with ServiceRuntime(SERVICE, config.robot_name, config.transport) as runtime:
         return runtime.run(lambda: run_controller(runtime, law))

@@ -53,7 +53,7 @@ class StackConfig:
     [recorder] tables).
     """
 
-    robot: str = "panda"
+    robot_name: str = "panda"
     mode: str = "lockstep"
     ticks: int | None = None
     output: Path = Path("recordings/run.mcap")
@@ -66,7 +66,7 @@ class StackConfig:
 
 def stack_services(config: StackConfig) -> tuple[ServiceSpec, ...]:
     """The three services, the robot-server (the zenoh hub) first."""
-    common: tuple[str, ...] = ("--robot", config.robot)
+    common: tuple[str, ...] = ("--robot-name", config.robot_name)
     if config.config_file is not None:
         common = (*common, "--config", str(config.config_file))
     server = [*common, "--mode", config.mode, "--listen", config.endpoint]
@@ -96,7 +96,7 @@ def cpu_plan(names: list[str], available: set[int]) -> dict[str, set[int]]:
 class _Stack:
     def __init__(self, config: StackConfig) -> None:
         self.config = config
-        self.keys = RobotKeys(config.robot)
+        self.keys = RobotKeys(config.robot_name)
         self.processes: dict[str, subprocess.Popen[bytes]] = {}
         self.stop = threading.Event()
         names = [spec.name for spec in stack_services(config)]

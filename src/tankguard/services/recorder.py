@@ -39,7 +39,7 @@ _QUEUE: Final = 1 << 16  # zenoh's FIFO; when full it pushes back rather than dr
 class RecorderConfig:
     """output: the MCAP file; key: what to record; overwrite: replace an existing file."""
 
-    robot: str = "panda"
+    robot_name: str = "panda"
     output: Path = Path("recordings/run.mcap")
     key: str = ALL
     overwrite: bool = False
@@ -91,7 +91,7 @@ def main(config: RecorderConfig) -> int:
     options = WriterOptions(overwrite=config.overwrite)
     with (
         McapWriter(config.output, options) as writer,
-        ServiceRuntime(SERVICE, config.robot, config.transport) as runtime,
+        ServiceRuntime(SERVICE, config.robot_name, config.transport) as runtime,
     ):
         code = runtime.run(lambda: run_recorder(runtime, writer, config.key))
     counts = ", ".join(f"{topic}: {n}" for topic, n in sorted(writer.counts().items()))

@@ -81,7 +81,7 @@ class RobotServerConfig:
     stats_file: where to write timing figures (JSON) at the end, if given.
     """
 
-    robot: str = "panda"
+    robot_name: str = "panda"
     mode: TimingMode = TimingMode.LOCKSTEP
     backend: str = "sim"
     ticks: int | None = None
@@ -356,7 +356,7 @@ class RobotServer:
 def main(config: RobotServerConfig) -> int:
     """Run the robot-server until its ticks are spent or SIGINT/SIGTERM; the exit code."""
     backend = BACKENDS[config.backend](config)
-    with ServiceRuntime(SERVICE, config.robot, config.transport) as runtime:
+    with ServiceRuntime(SERVICE, config.robot_name, config.transport) as runtime:
         server = RobotServer(runtime, backend, config)
         try:
             return runtime.run(server.run)
