@@ -1,6 +1,8 @@
 # `docker compose -f docker/compose.yaml up`: the tankguard stack, one container per service.
 # The robot-server is the zenoh hub; the others connect to it by service name. Endpoints come
 # from the zenoh config files here, or from TANKGUARD_CONNECT / TANKGUARD_LISTEN.
+# A real robot: TANKGUARD_BACKEND=fci TANKGUARD_ROBOT_IP=<the robot's FCI address>; see the
+# README's "Real robots" (host network, a real-time kernel).
 name: tankguard
 
 x-service: &service
@@ -18,11 +20,18 @@ services:
     <<: *service
     command:
       - robot-server
+      - --robot=${TANKGUARD_BACKEND:-sim}
+      - --robot-ip=${TANKGUARD_ROBOT_IP:-}
       - --robot-name=${TANKGUARD_ROBOT_NAME:-panda}
       - --mode=${TANKGUARD_MODE:-realtime}
       - --zenoh-config=/etc/tankguard/zenoh-hub.json5
       - --listen=${TANKGUARD_LISTEN:-tcp/0.0.0.0:7447}
       - --await=controller,recorder
+    # libfranka's real-time thread (realtime = "enforce") needs SCHED_FIFO in the container.
+    cap_add: [SYS_NICE]
+    ulimits:
+      rtprio: 99
+      memlock: -1
 
   controller:
     <<: *service

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import tomllib
 from pathlib import Path
 
@@ -12,18 +13,19 @@ from tankguard.services.cli import build_parser
 ROOT = Path(__file__).resolve().parents[2]
 
 
+def _substituted(command: list[str], environment: dict[str, str]) -> list[str]:
+    """Each ${VARIABLE:-default} as compose substitutes it from environment."""
+    variable = re.compile(r"\$\{(\w+):-([^}]*)\}")
+    return [variable.sub(lambda m: environment.get(m[1], m[2]), arg) for arg in command]
+
+
 def test_each_compose_service_runs_an_existing_subcommand() -> None:
     compose = yaml.safe_load((ROOT / "docker" / "compose.yaml").read_text())
     services = compose["services"]
     assert set(services) == {"robot-server", "controller", "recorder"}
     parser = build_parser()
     for name, service in services.items():
-        # Each ${VARIABLE:-default} as compose substitutes it when VARIABLE is unset.
-        command = [
-            arg.split("=", 1)[0] + "=" + arg.split(":-", 1)[1].rstrip("}") if ":-" in arg else arg
-            for arg in service["command"]
-        ]
-        args = parser.parse_args(command)
+        args = parser.parse_args(_substituted(service["command"], {}))
         assert args.command == name
 
 
@@ -32,3 +34,11 @@ def test_the_image_entrypoint_is_the_console_script() -> None:
     assert 'ENTRYPOINT ["tankguard"]' in dockerfile
     pyproject = tomllib.loads((ROOT / "pyproject.toml").read_text())
     assert pyproject["project"]["scripts"]["tankguard"] == "tankguard.services.cli:main"
+
+
+def test_the_robot_is_chosen_by_the_environment() -> None:
+    compose = yaml.safe_load((ROOT / "docker" / "compose.yaml").read_text())
+    chosen = {"TANKGUARD_BACKEND": "fci", "TANKGUARD_ROBOT_IP": "172.16.0.2"}
+    command = _substituted(compose["services"]["robot-server"]["command"], chosen)
+    args = build_parser().parse_args(command)
+    assert (args.robot, args.robot_ip, args.robot_name) == ("fci", "172.16.0.2", "panda")

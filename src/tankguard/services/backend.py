@@ -1,4 +1,4 @@
-"""The robot-server's plant seam: the emulated robot today, a real robot's bridge later."""
+"""The robot-server's plant seam: the emulated robot, or a real robot through its bridge."""
 
 from __future__ import annotations
 
@@ -16,7 +16,7 @@ from tankguard.protocol.messages import (
     TorqueCommand,
 )
 
-__all__ = ["GripperBackend", "GroundTruthSource", "Refusal", "RobotBackend"]
+__all__ = ["GripperBackend", "GroundTruthSource", "Refusal", "RobotBackend", "RobotClock"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -97,4 +97,22 @@ class GroundTruthSource(Protocol):
 
     def world_truth(self) -> SimWorldTruth | None:
         """The true state of the task's world, None when the scene has none."""
+        ...
+
+
+@runtime_checkable
+class RobotClock(Protocol):
+    """A backend whose step blocks until the robot's next tick: the robot keeps the time.
+
+    The robot-server then waits for each command only until command_deadline_ns after the
+    state was published; a later one is lost (the robot holds the last torque).
+    """
+
+    @property
+    def command_deadline_ns(self) -> int:
+        """How long after a state its command may arrive [ns]."""
+        ...
+
+    def finish(self) -> None:
+        """End the motion cleanly (the robot stops commanded torque control and holds)."""
         ...

@@ -17,6 +17,7 @@ from typing import Any
 from tankguard.protocol.transport import Role, TransportConfig
 from tankguard.services import controller, launcher, recorder, robot_server, tools
 from tankguard.services.config_file import load_table, reject_unknown
+from tankguard.services.fci_config import FciConfig
 from tankguard.services.runtime import EXPECTED_ERRORS, report_error
 from tankguard.sim_robot import SimConfig
 
@@ -43,6 +44,15 @@ def _add_common(parser: argparse.ArgumentParser, *, robot: bool = True) -> None:
     zenoh.add_argument("--zenoh-config", type=Path, help="zenoh JSON5 configuration file")
     zenoh.add_argument("--connect", action="append", default=[], help="endpoint to connect to")
     zenoh.add_argument("--listen", action="append", default=[], help="endpoint to listen on")
+
+
+def _add_robot(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--robot",
+        choices=sorted(robot_server.BACKENDS),
+        help="sim: the emulated robot (default); fci: a real one through pylibfranka",
+    )
+    parser.add_argument("--robot-ip", help="the real robot's FCI address (with --robot fci)")
 
 
 def _transport(args: argparse.Namespace, role: Role) -> TransportConfig:
@@ -76,21 +86,28 @@ def _robot_server(args: argparse.Namespace) -> int:
     sim_table = dict(table.get("sim", {}))
     if args.seed is not None:
         sim_table["seed"] = args.seed
+    fci_table = dict(table.get("fci", {}))
+    if args.robot_ip:  # compose passes an empty value when none is set
+        fci_table["robot_ip"] = args.robot_ip
     values = _settings(
         robot_server.RobotServerConfig,
         args,
         "robot_server",
         {
+            "robot": args.robot,
             "robot_name": args.robot_name,
             "mode": args.mode,
             "ticks": args.ticks,
             "stats_file": args.stats,
             "await_services": tuple(args.await_.split(",")) if args.await_ is not None else None,
         },
-        nested={"sim"},
+        nested={"sim", "fci"},
     )
     config = robot_server.RobotServerConfig(
-        **values, sim=SimConfig.from_mapping(sim_table), transport=_transport(args, Role.HUB)
+        **values,
+        sim=SimConfig.from_mapping(sim_table),
+        fci=FciConfig.from_mapping(fci_table),
+        transport=_transport(args, Role.HUB),
     )
     return robot_server.main(config)
 
@@ -123,8 +140,10 @@ def _recorder(args: argparse.Namespace) -> int:
 
 def _up(args: argparse.Namespace) -> int:
     config = launcher.StackConfig(
+        robot=args.robot,
+        robot_ip=args.robot_ip or None,
         robot_name=args.robot_name or "panda",
-        mode=args.mode or "lockstep",
+        mode=args.mode,
         ticks=args.ticks,
         output=args.output,
         endpoint=args.endpoint,
@@ -143,8 +162,9 @@ def build_parser() -> argparse.ArgumentParser:
         dest="command", required=True, metavar="COMMAND", parser_class=_ExactParser
     )
 
-    p = sub.add_parser("robot-server", help="the emulated Franka robot (the zenoh hub)")
+    p = sub.add_parser("robot-server", help="the Franka robot, emulated or real (the zenoh hub)")
     _add_common(p)
+    _add_robot(p)
     p.add_argument("--mode", choices=[m.value for m in robot_server.TimingMode])
     p.add_argument("--ticks", type=int, help="end after this many commands")
     p.add_argument("--seed", type=int, help="the sim's noise seed")
@@ -166,6 +186,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("up", help="robot-server, controller and recorder as processes")
     p.add_argument("--config", type=Path, help="tankguard TOML file handed to every service")
     p.add_argument("--robot-name", help="the robot's name in the key space (default: panda)")
+    _add_robot(p)
     p.add_argument("--mode", choices=[m.value for m in robot_server.TimingMode])
     p.add_argument("--ticks", type=int, help="end the run after this many ticks")
     p.add_argument("--output", "-o", type=Path, default=Path("recordings/run.mcap"))

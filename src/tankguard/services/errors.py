@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-__all__ = ["LaunchError", "ServiceConfigError", "ServiceError"]
+__all__ = ["FciError", "LaunchError", "ServiceConfigError", "ServiceError"]
 
 
 class ServiceError(Exception):
@@ -15,3 +15,8 @@ class ServiceConfigError(ServiceError):
 
 class LaunchError(ServiceError):
     """A service of a launched stack did not come up or died."""
+
+
+class FciError(ServiceError):
+    """A real robot (or its hand) could not be reached or refused a request; the message says
+    what was tried."""

@@ -51,10 +51,14 @@ class StackConfig:
         round trip against ~45 us within one, and the two ends of the loop never run at once.
     config_file: a TOML file handed to every service (its [robot_server], [controller] and
     [recorder] tables).
+    robot, robot_ip, mode: the robot-server's --robot, --robot-ip and --mode; None leaves
+    each to the config file or the robot-server's default (the sim, in lock-step).
     """
 
+    robot: str | None = None
+    robot_ip: str | None = None
     robot_name: str = "panda"
-    mode: str = "lockstep"
+    mode: str | None = None
     ticks: int | None = None
     output: Path = Path("recordings/run.mcap")
     endpoint: str = DEFAULT_ENDPOINT
@@ -69,7 +73,12 @@ def stack_services(config: StackConfig) -> tuple[ServiceSpec, ...]:
     common: tuple[str, ...] = ("--robot-name", config.robot_name)
     if config.config_file is not None:
         common = (*common, "--config", str(config.config_file))
-    server = [*common, "--mode", config.mode, "--listen", config.endpoint]
+    server = [*common, "--listen", config.endpoint]
+    for flag, value in (
+        ("--robot", config.robot), ("--robot-ip", config.robot_ip), ("--mode", config.mode)
+    ):
+        if value is not None:
+            server += [flag, value]
     server += ["--await", "controller,recorder"]
     if config.ticks is not None:
         server += ["--ticks", str(config.ticks)]

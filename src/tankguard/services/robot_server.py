@@ -1,8 +1,10 @@
-"""The robot-server: the FCI of an emulated (or, later, a real) Panda over zenoh.
+"""The robot-server: the FCI of an emulated or a real Panda over zenoh.
 
-Lock-step (default): state k is published, and the robot steps only once the command answering
-k has arrived; deterministic and faster than real time. Real time: a 1 ms wall-clock period; a
-command that has not arrived by the next tick is a lost packet, exactly as FCI treats it.
+Lock-step (the sim's default): state k is published, and the robot steps only once the command
+answering k has arrived; deterministic and faster than real time. Real time: a 1 ms wall-clock
+period; a command that has not arrived by the next tick is a lost packet, exactly as FCI treats
+it. A real robot (a RobotClock backend) keeps the time itself: each command is awaited until
+its deadline after the state, then the robot steps, holding the last torque if it was late.
 Malformed, mistyped and stale commands are refused with a CommandError and never applied.
 """
 
@@ -19,7 +21,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from enum import StrEnum
 from pathlib import Path
-from typing import Final
+from typing import Final, NamedTuple
 
 import numpy as np
 import zenoh
@@ -41,8 +43,9 @@ from tankguard.protocol.transport import (
     TypedPublisher,
     typename_from_encoding,
 )
-from tankguard.services.backend import GroundTruthSource, RobotBackend
-from tankguard.services.errors import ServiceConfigError
+from tankguard.services.backend import GroundTruthSource, RobotBackend, RobotClock
+from tankguard.services.errors import FciError, ServiceConfigError, ServiceError
+from tankguard.services.fci_config import FciConfig
 from tankguard.services.gripper_server import GripperServer
 from tankguard.services.queries import answer, named, request_bytes
 from tankguard.services.runtime import ServiceRuntime, await_tokens
@@ -51,6 +54,7 @@ from tankguard.sim_robot import SimConfig
 
 __all__ = [
     "BACKENDS",
+    "Backend",
     "RobotServer",
     "RobotServerConfig",
     "TimingMode",
@@ -62,6 +66,9 @@ __all__ = [
 SERVICE = "robot-server"
 _TORQUE_COMMAND: Final = typename_of(TorqueCommand)
 _GRIPPER_STATE_EVERY: Final = 10  # ticks: GripperState at 100 Hz
+# How often a clocked loop looks for its command: a fraction of its deadline, and a sleep,
+# not a spin, for the controller may share this CPU (see sleep_until).
+_COMMAND_POLL_NS: Final = 20_000
 
 
 class TimingMode(StrEnum):
@@ -75,34 +82,44 @@ class TimingMode(StrEnum):
 class RobotServerConfig:
     """The robot-server's settings.
 
+    robot: which robot, a name of BACKENDS: "sim" (the emulated one) or "fci" (a real one
+        through pylibfranka, at fci.robot_ip).
+    robot_name: the robot's name in the key space (tankguard/<robot_name>/...).
+    mode: a TimingMode the robot allows; None: its first (the sim: lockstep, fci: realtime).
     ticks: commands to apply before the server ends the run (None: run until stopped).
     await_services: liveliness tokens to wait for before the first state is published, so
         that no subscriber misses tick 0.
     stats_file: where to write timing figures (JSON) at the end, if given.
     """
 
+    robot: str = "sim"
     robot_name: str = "panda"
-    mode: TimingMode = TimingMode.LOCKSTEP
-    backend: str = "sim"
+    mode: TimingMode | None = None
     ticks: int | None = None
     await_services: tuple[str, ...] = ("controller",)
     stats_file: Path | None = None
     sim: SimConfig = field(default_factory=SimConfig)
+    fci: FciConfig = field(default_factory=FciConfig)
     transport: TransportConfig = field(default_factory=lambda: TransportConfig(role=Role.HUB))
 
     def __post_init__(self) -> None:
         # TOML and flags give strings and lists; the fields hold enums, tuples and paths.
-        try:
-            object.__setattr__(self, "mode", TimingMode(self.mode))
-        except ValueError:
-            valid = [m.value for m in TimingMode]
+        if self.robot not in BACKENDS:
             raise ServiceConfigError(
-                f"robot_server.mode {self.mode!r} is not valid: use one of {valid}"
-            ) from None
-        if self.backend not in BACKENDS:
-            raise ServiceConfigError(
-                f"robot_server.backend {self.backend!r} is not known: valid are {sorted(BACKENDS)}"
+                f"robot_server.robot {self.robot!r} is not known: valid are {sorted(BACKENDS)}"
+                " (the robot's name in the key space is robot_name)"
             )
+        modes = BACKENDS[self.robot].modes
+        try:
+            mode = modes[0] if self.mode is None else TimingMode(self.mode)
+        except ValueError:
+            mode = None
+        if mode not in modes:
+            raise ServiceConfigError(
+                f"robot_server.mode {self.mode!r} is not valid with robot {self.robot!r}: "
+                f"use one of {[m.value for m in modes]}"
+            )
+        object.__setattr__(self, "mode", mode)
         if self.ticks is not None and (
             isinstance(self.ticks, bool) or not isinstance(self.ticks, int) or self.ticks < 1
         ):
@@ -117,14 +134,39 @@ class RobotServerConfig:
             object.__setattr__(self, "stats_file", Path(self.stats_file))
 
 
-# The plants a robot-server can drive, by name.
-BACKENDS: dict[str, Callable[[RobotServerConfig], RobotBackend]] = {
-    "sim": lambda config: SimBackend(config.sim),
+class Backend(NamedTuple):
+    """A plant the robot-server can drive: how to open it, and the timing modes it allows
+    (the first is its default)."""
+
+    open: Callable[[RobotServerConfig], RobotBackend]
+    modes: tuple[TimingMode, ...]
+
+
+def _open_fci(config: RobotServerConfig) -> RobotBackend:
+    try:
+        from tankguard.services import fci_backend  # noqa: PLC0415 - pylibfranka is optional
+    except ModuleNotFoundError as exc:
+        if exc.name != "pylibfranka":
+            raise
+        raise FciError(
+            "robot 'fci' needs pylibfranka, which is not installed: pip install 'tankguard[fci]'"
+        ) from None
+    return fci_backend.open_fci(config.fci)
+
+
+# The plants a robot-server can drive, by name. A real robot keeps its own 1 kHz clock, so it
+# cannot wait in lock-step.
+BACKENDS: dict[str, Backend] = {
+    "sim": Backend(
+        lambda config: SimBackend(config.sim), (TimingMode.LOCKSTEP, TimingMode.REALTIME)
+    ),
+    "fci": Backend(_open_fci, (TimingMode.REALTIME,)),
 }
 
 
 class _Stats:
-    """Per-run timing: round trips (lock-step), commands on time (real time), overruns."""
+    """Per-run timing: round trips (lock-step, and the on-time ones of a robot's clock),
+    commands on time (real time), overruns."""
 
     def __init__(self) -> None:
         self.rtt_ns = array("q")
@@ -133,7 +175,12 @@ class _Stats:
         self.overruns = 0
         self.started_ns = time.perf_counter_ns()
 
-    def summary(self, mode: TimingMode) -> dict[str, object]:
+    @property
+    def late(self) -> int:
+        """Ticks whose command did not arrive in time (the last torque was held)."""
+        return self.ticks - self.on_time
+
+    def summary(self, mode: TimingMode | None) -> dict[str, object]:
         elapsed = max(time.perf_counter_ns() - self.started_ns, 1)
         rtt = np.frombuffer(self.rtt_ns, dtype=np.int64) / 1e3 if len(self.rtt_ns) else None
         return {
@@ -141,6 +188,7 @@ class _Stats:
             "ticks": self.ticks,
             "ticks_per_s": self.ticks / (elapsed / 1e9),
             "on_time_fraction": self.on_time / self.ticks if self.ticks else 0.0,
+            "late_commands": self.late,
             "overruns": self.overruns,
             "rtt_p50_us": float(np.percentile(rtt, 50)) if rtt is not None else None,
             "rtt_p99_us": float(np.percentile(rtt, 99)) if rtt is not None else None,
@@ -211,14 +259,18 @@ class RobotServer:
             behavior = decode(request_bytes(query), CollisionBehavior)
             with self._lock:
                 self._backend.set_collision_behavior(behavior)
-        except (DecodeError, ValueError) as exc:
+        except (DecodeError, ValueError, ServiceError) as exc:
             answer(query, False, named(exc))
             return
         answer(query, True)
 
     def _on_error_recovery(self, query: zenoh.Query) -> None:
-        with self._lock:
-            self._backend.automatic_error_recovery()
+        try:
+            with self._lock:
+                self._backend.automatic_error_recovery()
+        except ServiceError as exc:
+            answer(query, False, named(exc))
+            return
         answer(query, True)
 
     # --- the loop ----------------------------------------------------------------------------
@@ -301,7 +353,9 @@ class RobotServer:
             first = self._backend.state
         self.stats = _Stats()
         self._publish(first)
-        if self._config.mode is TimingMode.LOCKSTEP:
+        if isinstance(self._backend, RobotClock):
+            self._run_clocked(first, self._backend)
+        elif self._config.mode is TimingMode.LOCKSTEP:
             self._run_lockstep(first)
         else:
             self._run_realtime(first)
@@ -345,8 +399,53 @@ class RobotServer:
             state = self._step(command)
             next_ns += CONTROL_PERIOD_NS
 
+    def _await_command(self, seq: int, deadline_ns: int) -> TorqueCommand | None:
+        """The command answering tick seq if it arrives by deadline_ns, else None."""
+        poll = self._commands.handler.try_recv
+        while True:
+            sample = poll()
+            if sample is not None:
+                command = self._accept(sample, seq)
+                if command is not None:
+                    return command
+                continue
+            remaining = deadline_ns - time.perf_counter_ns()
+            if remaining <= 0:
+                return None
+            time.sleep(min(remaining, _COMMAND_POLL_NS) / 1e9)
+
+    def _run_clocked(self, state: RobotState, clock: RobotClock) -> None:
+        """The robot's clock paces the loop: its step blocks until the robot's next state.
+
+        Until the controller's first command the robot idles and its states keep coming;
+        from then on, a command not there by the deadline is late and the last torque held.
+        """
+        fine_timer_slack()
+        started = False
+        try:
+            while not self._done():
+                sent_ns = time.perf_counter_ns()
+                command = self._await_command(state.seq, sent_ns + clock.command_deadline_ns)
+                if command is not None:
+                    self.stats.rtt_ns.append(time.perf_counter_ns() - sent_ns)
+                if started or command is not None:
+                    started = True
+                    self.stats.ticks += 1
+                    self.stats.on_time += command is not None
+                state = self._step(command)
+        finally:
+            with self._lock:
+                clock.finish()
+
     def close(self) -> None:
-        """Write the stats file, if one was asked for."""
+        """Report late commands of a real-time run; write the stats file, if asked for."""
+        if self._config.mode is TimingMode.REALTIME:
+            print(
+                f"{SERVICE}: {self.stats.ticks} ticks, {self.stats.late} late commands "
+                "(the last torque held)",
+                file=sys.stderr,
+                flush=True,
+            )
         if self._config.stats_file is not None:
             self._config.stats_file.write_text(
                 json.dumps(self.stats.summary(self._config.mode), indent=2) + "\n", encoding="utf-8"
@@ -355,7 +454,7 @@ class RobotServer:
 
 def main(config: RobotServerConfig) -> int:
     """Run the robot-server until its ticks are spent or SIGINT/SIGTERM; the exit code."""
-    backend = BACKENDS[config.backend](config)
+    backend = BACKENDS[config.robot].open(config)
     with ServiceRuntime(SERVICE, config.robot_name, config.transport) as runtime:
         server = RobotServer(runtime, backend, config)
         try:

@@ -1,0 +1,124 @@
+"""The Franka Hand through pylibfranka's Gripper, behind the gripper server's GripperBackend.
+
+pylibfranka holds the GIL through its blocking calls (a homing stalls every other thread of
+the process for ~1 s, measured), so a worker thread would stall the robot's 1 kHz loop. The
+Gripper lives in a worker process instead; requests and results cross a pipe that the robot
+loop only ever polls. The hand takes one connection at a time, so the worker runs one request
+after another: a stop sent during an action runs when the action has ended, and the state is
+read between requests (every ~20 ms when idle).
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+from collections.abc import Callable
+from multiprocessing.connection import Connection
+from typing import Any, Final
+
+from tankguard.protocol.messages import GripperGrasp, GripperMove, GripperState
+from tankguard.services.errors import FciError
+
+__all__ = ["FciHand", "open_hand"]
+
+_IDLE_READ_S: Final = 0.02
+_START_TIMEOUT_S: Final = 30.0  # a spawned interpreter imports pylibfranka and connects
+
+def _serve(address: str, conn: Connection) -> None:
+    """The worker: connect, then run requests and report states until the pipe closes."""
+    import pylibfranka  # noqa: PLC0415 - only the worker needs it
+
+    errors = (pylibfranka.NetworkException, pylibfranka.CommandException, RuntimeError)
+    try:
+        gripper = pylibfranka.Gripper(address)
+    except errors as exc:
+        conn.send(("error", f"{type(exc).__name__}: {exc}"))
+        return
+    actions: dict[str, Callable[..., bool]] = {
+        "homing": gripper.homing,
+        "move": gripper.move,
+        "grasp": gripper.grasp,
+        "stop": gripper.stop,
+    }
+    try:
+        while True:
+            if conn.poll(_IDLE_READ_S):
+                name, args = conn.recv()
+                try:
+                    conn.send(("result", bool(actions[name](*args)), ""))
+                except errors as exc:
+                    conn.send(("result", False, f"{type(exc).__name__}: {exc}"))
+            state = gripper.read_once()
+            conn.send(("state", state.width, state.max_width, state.is_grasped))
+    except (EOFError, BrokenPipeError, KeyboardInterrupt):
+        return
+
+
+class FciHand:
+    """The worker process as a GripperBackend; the robot loop only polls its pipe."""
+
+    def __init__(self, conn: Connection, first: GripperState) -> None:
+        self._conn = conn
+        self._state = first
+        self._pending: list[str] = []  # actions sent whose results have not come back
+        self._result: tuple[bool, str] | None = None
+
+    def _send(self, name: str, *args: float) -> None:
+        self._conn.send((name, args))
+        self._pending.append(name)
+
+    def start_homing(self) -> None:
+        """Open fully and find the maximum width."""
+        self._send("homing")
+
+    def start_move(self, request: GripperMove) -> None:
+        """Move to a width at a speed; the hand judges the values."""
+        self._send("move", request.width, request.speed)
+
+    def start_grasp(self, request: GripperGrasp) -> None:
+        """Close until an object is held with the request's force."""
+        self._send(
+            "grasp", request.width, request.speed, request.force, request.epsilon_inner,
+            request.epsilon_outer,
+        )
+
+    def stop(self) -> None:
+        """Stop the hand (after the running action: the worker runs one at a time)."""
+        self._send("stop")
+
+    def poll(self) -> tuple[bool, str] | None:
+        """The last action's result, once; stop's own result is not an action's."""
+        while self._conn.poll():
+            message = self._conn.recv()
+            if message[0] == "state":
+                _, width, max_width, grasped = message
+                self._state = GripperState(0, width, max_width, grasped)
+            elif message[0] == "result":
+                name = self._pending.pop(0)
+                # Only the newest action's result answers a query: the server has answered
+                # older ones as preempted.
+                if name != "stop" and all(n == "stop" for n in self._pending):
+                    self._result = (message[1], message[2])
+        result, self._result = self._result, None
+        return result
+
+    def state(self, time_ns: int) -> GripperState:
+        """The hand's last state read by the worker, stamped now."""
+        return GripperState(time_ns, self._state.width, self._state.max_width,
+                            self._state.is_grasped)
+
+
+def open_hand(address: str) -> FciHand:
+    """Start the worker and connect the hand at address; FciError when it cannot."""
+    context = multiprocessing.get_context("spawn")  # no fork of zenoh's threads
+    ours, theirs = context.Pipe()
+    # Daemonic: it ends with the robot-server, and on its own when the pipe closes.
+    process = context.Process(target=_serve, args=(address, theirs), name="fci-hand", daemon=True)
+    process.start()
+    theirs.close()
+    silent = ("error", f"no answer within {_START_TIMEOUT_S:.0f} s")
+    message: tuple[Any, ...] = ours.recv() if ours.poll(_START_TIMEOUT_S) else silent
+    if message[0] != "state":
+        process.join(timeout=5.0)
+        raise FciError(f"no Franka Hand at {address} (gripper port 1338): {message[1]}")
+    _, width, max_width, grasped = message
+    return FciHand(ours, GripperState(0, width, max_width, grasped))

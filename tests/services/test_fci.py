@@ -1,0 +1,141 @@
+"""The fci backend end to end against franky-sim, an FCI peer on loopback, and its named errors."""
+
+from __future__ import annotations
+
+import json
+import random
+import select
+import signal
+import socket
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tankguard.protocol.codec import decode
+from tankguard.protocol.messages import RobotMode, RobotState
+from tankguard.protocol.transport import free_loopback_endpoint
+from tankguard.recording import read_messages
+from tankguard.services import launcher
+
+from .conftest import tankguard_command
+
+_FCI_PORTS = (1337, 1338)  # the robot's and the hand's
+_START_S = 30.0
+STATE_TOPIC = "tankguard/panda/state"
+COMMAND_TOPIC = "tankguard/panda/command"
+TICKS = 2000
+
+
+def _free_robot_address() -> str:
+    """A loopback address where no FCI port is taken (not 127.0.0.1: a robot may be there)."""
+    for _ in range(100):
+        address = ".".join(["127", *(str(random.randint(2, 254)) for _ in range(3))])
+        try:
+            for port in _FCI_PORTS:
+                with socket.socket() as probe:
+                    probe.bind((address, port))
+        except OSError:
+            continue
+        return address
+    raise AssertionError("no free loopback address for an FCI peer")
+
+
+@pytest.fixture(scope="module")
+def franky_sim() -> Iterator[str]:
+    """franky-sim's MuJoCo robot and hand on a free loopback address; killed at the end."""
+    address = _free_robot_address()
+    command = [sys.executable, "-m", "franky_sim.run_server", "-s", "mujoco", "--hostname", address]
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, text=True)
+    assert process.stdout is not None
+    try:
+        deadline = time.monotonic() + _START_S
+        while time.monotonic() < deadline and process.poll() is None:
+            ready, _, _ = select.select([process.stdout], [], [], 0.5)
+            if ready and "Connect to the server" in process.stdout.readline():
+                break
+        else:
+            raise AssertionError(f"franky-sim did not start on {address} in {_START_S:.0f} s")
+        yield address
+    finally:
+        process.send_signal(signal.SIGINT)
+        try:
+            process.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            process.kill()
+            process.wait()
+
+
+def test_the_bridge_runs_the_hold_on_the_robots_clock(
+    franky_sim: str, tmp_path: Path, capfd: pytest.CaptureFixture[str]
+) -> None:
+    # franky-sim is no real-time robot and this VM no real-time kernel: ignore it, and give
+    # the commands the longest deadline the bridge allows.
+    settings = tmp_path / "fci.toml"
+    settings.write_text('[robot_server.fci]\nrealtime = "ignore"\ncommand_deadline_us = 900\n')
+    recording, stats_file = tmp_path / "run.mcap", tmp_path / "stats.json"
+    config = launcher.StackConfig(
+        robot="fci",
+        robot_ip=franky_sim,
+        ticks=TICKS,
+        output=recording,
+        endpoint=free_loopback_endpoint(),
+        config_file=settings,
+        stats_file=stats_file,
+    )
+    assert launcher.main(config) == 0
+    stats = json.loads(stats_file.read_text())
+    assert stats["ticks"] == TICKS
+    assert 0 <= stats["late_commands"] < TICKS  # counted; some commands were on time
+    assert f"{TICKS} ticks, {stats['late_commands']} late commands" in capfd.readouterr().err
+
+    states = [decode(m.payload, RobotState) for m in read_messages(recording, [STATE_TOPIC])]
+    commands = sum(1 for _ in read_messages(recording, [COMMAND_TOPIC]))
+    assert len(states) >= TICKS
+    assert [s.seq for s in states] == list(range(len(states)))
+    # The robot's own clock: each state a robot tick later; a generous floor for a busy VM.
+    robot_ms = (states[-1].time - states[0].time) / 1e6
+    assert len(states) >= 0.25 * robot_ms
+    assert commands >= 0.5 * len(states)
+    moving = [s for s in states if s.mode is RobotMode.MOVE]
+    assert len(moving) >= TICKS // 2
+    drift = np.abs(np.array([s.q for s in moving]) - moving[0].q).max()
+    assert drift < 0.01  # [rad]: the commands reached the robot, and it holds
+
+
+def test_no_robot_at_the_address_is_named_at_once() -> None:
+    address = _free_robot_address()
+    started = time.monotonic()
+    result = subprocess.run(
+        tankguard_command("robot-server", "--robot", "fci", "--robot-ip", address),
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+    )
+    assert result.returncode == 1
+    assert result.stderr.startswith("tankguard robot-server: FciError: cannot connect to FCI at")
+    assert address in result.stderr
+    assert "Traceback" not in result.stderr
+    assert time.monotonic() - started < 30  # no retries, no timeouts: at once
+
+
+@pytest.mark.parametrize(
+    ("args", "expected"),
+    [
+        (("--robot", "fci"), "needs the robot's address: --robot-ip ADDRESS"),
+        (("--robot", "fci", "--robot-ip", "x", "--mode", "lockstep"), "not valid with robot"),
+    ],
+)
+def test_a_wrong_fci_setting_is_named(args: tuple[str, ...], expected: str) -> None:
+    result = subprocess.run(
+        tankguard_command("robot-server", *args),
+        capture_output=True, text=True, timeout=60, check=False,
+    )
+    assert result.returncode == 1
+    assert expected in result.stderr
+    assert "Traceback" not in result.stderr
