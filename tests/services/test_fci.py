@@ -15,14 +15,16 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import zenoh
 
 from tankguard.protocol.codec import decode
 from tankguard.protocol.messages import RobotMode, RobotState
 from tankguard.protocol.transport import free_loopback_endpoint
 from tankguard.recording import read_messages
 from tankguard.services import launcher
+from tankguard.services.queries import read_answer
 
-from .conftest import tankguard_command
+from .conftest import client, receive, service, tankguard_command
 
 _FCI_PORTS = (1337, 1338)  # the robot's and the hand's
 _START_S = 30.0
@@ -139,3 +141,28 @@ def test_a_wrong_fci_setting_is_named(args: tuple[str, ...], expected: str) -> N
     assert result.returncode == 1
     assert expected in result.stderr
     assert "Traceback" not in result.stderr
+
+
+def test_the_hand_acts_while_the_robots_states_keep_coming(
+    franky_sim: str, tmp_path: Path, endpoint: str
+) -> None:
+    settings = tmp_path / "fci.toml"
+    settings.write_text('[robot_server.fci]\nrealtime = "ignore"\n')
+    args = ("--robot", "fci", "--robot-ip", franky_sim, "--config", str(settings))
+    with (
+        service("robot-server", *args, "--listen", endpoint, "--await", ""),
+        client(endpoint) as session,
+    ):
+        states = session.declare_subscriber(STATE_TOPIC, zenoh.handlers.FifoChannel(1 << 16))
+        receive(states, RobotState)
+        while states.handler.try_recv() is not None:
+            pass
+        started = time.monotonic()
+        replies = list(session.get("tankguard/panda/gripper/srv/homing", timeout=_START_S))
+        action_ms = (time.monotonic() - started) * 1e3
+        during = 0
+        while states.handler.try_recv() is not None:
+            during += 1
+    assert [read_answer(r).success for r in replies] == [True]
+    # In-process, pylibfranka's blocking homing would stall the loop for its whole length.
+    assert during >= 0.2 * action_ms
