@@ -51,10 +51,14 @@ class StackConfig:
         round trip against ~45 us within one, and the two ends of the loop never run at once.
     config_file: a TOML file handed to every service (its [robot_server], [controller] and
     [recorder] tables).
+    robot, robot_ip, mode: the robot-server's --robot, --robot-ip and --mode; None leaves
+    each to the config file or the robot-server's default (the sim, in lock-step).
     """
 
-    robot: str = "panda"
-    mode: str = "lockstep"
+    robot: str | None = None
+    robot_ip: str | None = None
+    robot_name: str = "panda"
+    mode: str | None = None
     ticks: int | None = None
     output: Path = Path("recordings/run.mcap")
     endpoint: str = DEFAULT_ENDPOINT
@@ -66,10 +70,15 @@ class StackConfig:
 
 def stack_services(config: StackConfig) -> tuple[ServiceSpec, ...]:
     """The three services, the robot-server (the zenoh hub) first."""
-    common: tuple[str, ...] = ("--robot", config.robot)
+    common: tuple[str, ...] = ("--robot-name", config.robot_name)
     if config.config_file is not None:
         common = (*common, "--config", str(config.config_file))
-    server = [*common, "--mode", config.mode, "--listen", config.endpoint]
+    server = [*common, "--listen", config.endpoint]
+    for flag, value in (
+        ("--robot", config.robot), ("--robot-ip", config.robot_ip), ("--mode", config.mode)
+    ):
+        if value is not None:
+            server += [flag, value]
     server += ["--await", "controller,recorder"]
     if config.ticks is not None:
         server += ["--ticks", str(config.ticks)]
@@ -96,7 +105,7 @@ def cpu_plan(names: list[str], available: set[int]) -> dict[str, set[int]]:
 class _Stack:
     def __init__(self, config: StackConfig) -> None:
         self.config = config
-        self.keys = RobotKeys(config.robot)
+        self.keys = RobotKeys(config.robot_name)
         self.processes: dict[str, subprocess.Popen[bytes]] = {}
         self.stop = threading.Event()
         names = [spec.name for spec in stack_services(config)]
