@@ -347,6 +347,42 @@ CASES: list[tuple[str, Callable[[dict[str, Any]], None], str, str]] = [
     ("no phases", _set(("phases",), []), "phases", "at least one"),
     ("phases table", _set(("phases",), {"a": 1}), "phases", "array"),
     ("no poses", _delete(("poses",)), "poses", "missing"),
+    (
+        "baseline pose",
+        _set(("phases", 1, "baseline_pose"), "nowhere"),
+        "phases[1].baseline_pose",
+        "nowhere.*a, b",
+    ),
+    (
+        "planning key",
+        _set(("controller", "planning", "dT"), 0.01),
+        "controller.planning.dT",
+        "valid keys: dt",
+    ),
+    (
+        "planning step",
+        _set(("controller", "planning", "dt"), 0.1),
+        "controller.planning.dt",
+        r"\(0, 0.05\]",
+    ),
+    (
+        "jerk derivative",
+        _set(("controller", "planning", "jerk_derivative"), 4),
+        "controller.planning.jerk_derivative",
+        "2 \\(acceleration\\) or 3 \\(jerk\\)",
+    ),
+    (
+        "metabolic cost",
+        _set(("controller", "planning", "metabolic_cost"), "total"),
+        "controller.planning.metabolic_cost",
+        "per_joint.*summed",
+    ),
+    (
+        "rotational bounds",
+        _set(("controller", "planning", "rotational_k_min"), 500.0),
+        "controller.planning.rotational_k_min",
+        "rotational_k_max",
+    ),
     ("name type", _set(("name",), 3), "name", "string"),
 ]
 

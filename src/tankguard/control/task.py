@@ -463,7 +463,7 @@ class PlanningParameters:
     metabolic_cost: MetabolicCost = MetabolicCost.PER_JOINT
     rotational_k_min: float = 1.0
     rotational_k_max: float = 300.0
-    position_tolerance: float = 0.002
+    position_tolerance: float = 0.0006
     torque_rate_limit: float = 1000.0
     torque_rate_weight: float = 1e-3
     max_iterations: int = 200
