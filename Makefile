@@ -31,6 +31,7 @@ test: lint typecheck unit
 bench: $(STAMP)
 	$(BIN)/tankguard bench loop --json
 	$(BIN)/tankguard bench recorder --json
+	$(BIN)/tankguard bench plan --json
 
 clean:
 	rm -rf $(VENV) .mypy_cache .ruff_cache .pytest_cache recordings

@@ -117,7 +117,7 @@ def _controller(args: argparse.Namespace) -> int:
         controller.ControllerConfig,
         args,
         "controller",
-        {"robot_name": args.robot_name, "law": args.law},
+        {"robot_name": args.robot_name, "law": args.law, "plan": args.plan},
         nested=set(),
     )
     config = controller.ControllerConfig(**values, transport=_transport(args, Role.CLIENT))
@@ -175,6 +175,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("controller", help="the 1 kHz controller")
     _add_common(p)
     p.add_argument("--law", choices=sorted(controller.CONTROL_LAWS))
+    p.add_argument("--plan", type=Path, help="the plan law's plan file (default: the cached one)")
     p.set_defaults(run=_controller)
 
     p = sub.add_parser("recorder", help="record tankguard/** to MCAP")

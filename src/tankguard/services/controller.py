@@ -19,14 +19,17 @@ import zenoh
 from tankguard.control.cartesian_impedance import BaselineController
 from tankguard.control.joint_impedance import HoldPose
 from tankguard.control.law import ControlLaw, TaskLaw
+from tankguard.control.plan import load_plan
 from tankguard.control.robot_model import RobotModel
 from tankguard.control.task import Task, default_task, load_task
+from tankguard.control.task_based import TaskBasedController
 from tankguard.protocol.codec import decode, encode
 from tankguard.protocol.errors import DecodeError
 from tankguard.protocol.messages import RobotMode, RobotState, TorqueCommand
 from tankguard.protocol.transport import TransportConfig, TypedPublisher
 from tankguard.services.errors import ServiceConfigError, ServiceError
 from tankguard.services.gripper_client import GripperClient
+from tankguard.services.planning import cached_plan_path
 from tankguard.services.queries import read_answer
 from tankguard.services.runtime import ServiceRuntime
 
@@ -39,11 +42,13 @@ _QUERY_TIMEOUT_S: Final = 10.0
 @dataclass(frozen=True)
 class ControllerConfig:
     """robot_name: the robot's name in the key space; law: a name of CONTROL_LAWS; task: the task
-    file of a task-running law (None: the shipped peg-in-hole task)."""
+    file of a task-running law (None: the shipped peg-in-hole task); plan: the plan file of the
+    plan law (None: the task's plan in the plan cache, see services.planning)."""
 
     robot_name: str = "panda"
     law: str = "hold"
     task: Path | None = None
+    plan: Path | None = None
     transport: TransportConfig = field(default_factory=TransportConfig)
 
     def __post_init__(self) -> None:
@@ -51,18 +56,29 @@ class ControllerConfig:
             raise ServiceConfigError(
                 f"controller.law {self.law!r} is not known: valid are {sorted(CONTROL_LAWS)}"
             )
-        if self.task is not None:
-            object.__setattr__(self, "task", Path(self.task))
+        for name in ("task", "plan"):
+            if getattr(self, name) is not None:
+                object.__setattr__(self, name, Path(getattr(self, name)))
 
 
 def _task_of(config: ControllerConfig) -> Task:
     return default_task() if config.task is None else load_task(config.task)
 
 
+def _plan_law(config: ControllerConfig) -> TaskBasedController:
+    """The task's plan (refused if made for another task) played with the task-free term."""
+    task = _task_of(config)
+    path = config.plan if config.plan is not None else cached_plan_path(task)
+    if not path.exists():
+        raise ServiceConfigError(f"no plan at {path}: make one with `tankguard plan`")
+    return TaskBasedController(load_plan(path, task_hash=task.content_hash), task)
+
+
 # The laws a controller can run, by name; later issues add theirs here.
 CONTROL_LAWS: dict[str, Callable[[ControllerConfig], ControlLaw]] = {
     "hold": lambda config: HoldPose(),
     "baseline": lambda config: BaselineController(_task_of(config), RobotModel()),
+    "plan": _plan_law,
 }
 
 

@@ -19,13 +19,15 @@ from tankguard.services import launcher
 from tankguard.services.config_file import dump_toml
 from tankguard.services.controller import CONTROL_LAWS
 from tankguard.services.errors import LaunchError, ServiceConfigError
+from tankguard.services.planning import plan_task
 
 __all__ = ["TaskRunConfig", "run_task"]
 
 
 @dataclass(frozen=True)
 class TaskRunConfig:
-    """controller: a task law of CONTROL_LAWS; task: the task file (None: the shipped one)."""
+    """controller: a task law of CONTROL_LAWS (plan: the task's plan, made first if it is not
+    cached); task: the task file (None: the shipped one)."""
 
     controller: str = "baseline"
     task: Path | None = None
@@ -49,6 +51,8 @@ def run_task(config: TaskRunConfig) -> TaskReport:
     controller: dict[str, object] = {"law": config.controller}
     if config.task is not None:
         controller["task"] = str(config.task.resolve())
+    if config.controller == "plan":
+        controller["plan"] = str(plan_task(task).path.resolve())  # planned once, then cached
     with tempfile.TemporaryDirectory() as tmp:
         stack_toml = Path(tmp) / "stack.toml"
         stack_toml.write_text(

@@ -1,4 +1,4 @@
-"""The tool subcommands: recover, info, demo and bench."""
+"""The tool subcommands: recover, info, plan, run, demo and bench."""
 
 from __future__ import annotations
 
@@ -10,8 +10,10 @@ from typing import Any
 
 from tankguard.analysis.summary import summarize
 from tankguard.bench import loop, recorder
+from tankguard.bench import plan as plan_bench
+from tankguard.control.task import default_task, load_task
 from tankguard.recording import recover
-from tankguard.services import task_run
+from tankguard.services import planning, task_run
 
 __all__ = ["add_parsers"]
 
@@ -63,12 +65,40 @@ def _run(args: argparse.Namespace) -> int:
     return 0 if report.task_completed else 2
 
 
+def plan_figures(outcome: planning.PlanOutcome) -> dict[str, Any]:
+    """What `tankguard plan` reports of a plan."""
+    facts = outcome.plan.metadata
+    return {
+        "plan": str(outcome.path),
+        "from_cache": outcome.cached,
+        "status": facts["status"],
+        "iterations": facts["iterations"],
+        "solve_s": round(facts["solve_s"], 2),
+        "evaluation": facts["evaluation"],
+        "total_cost": round(facts["total_cost"], 6),
+        **{f"cost_{k}": round(v, 6) for k, v in facts["costs"].items()},
+        "phase_end_errors_mm": [round(e, 3) for e in facts["phase_end_errors_mm"]],
+        "peak_stiffness": {k: round(v, 1) for k, v in facts["peak_stiffness"].items()},
+        "peak_torque_rate": round(facts["peak_torque_rate"], 1),
+        "energy_tb_j": [round(float(e), 4) for e in outcome.plan.energy[-1]],
+    }
+
+
+def _plan(args: argparse.Namespace) -> int:
+    task = default_task() if args.task is None else load_task(args.task)
+    outcome = planning.plan_task(task, output=args.output, force=args.force)
+    _print_figures(plan_figures(outcome), args.json)
+    return 0
+
+
 def _bench(args: argparse.Namespace) -> int:
-    figures: dict[str, Any] = (
-        loop.run(realtime_seconds=args.realtime_seconds)
-        if args.which == "loop"
-        else recorder.run()
-    )
+    figures: dict[str, Any]
+    if args.which == "loop":
+        figures = loop.run(realtime_seconds=args.realtime_seconds)
+    elif args.which == "plan":
+        figures = plan_bench.run(with_runs=not args.solve_only)
+    else:
+        figures = recorder.run()
     _print_figures(figures, args.json)
     return 0
 
@@ -88,6 +118,13 @@ def add_parsers(sub: Any) -> None:
     p.add_argument("--output", "-o", type=Path, default=DEMO_RECORDING)
     p.set_defaults(run=_demo)
 
+    p = sub.add_parser("plan", help="the task-based optimisation of a task (cached)")
+    p.add_argument("task", type=Path, nargs="?", help="task file (default: the shipped one)")
+    p.add_argument("--output", "-o", type=Path, help="also write the plan here (.npz)")
+    p.add_argument("--force", action="store_true", help="plan again even if cached")
+    p.add_argument("--json", action="store_true", help="one JSON object on stdout")
+    p.set_defaults(run=_plan)
+
     p = sub.add_parser("run", help="run a task end to end over the services and judge it")
     p.add_argument("--controller", default="baseline", help="the task law (default: baseline)")
     p.add_argument("--task", type=Path, help="task file (default: the shipped peg-in-hole)")
@@ -97,7 +134,8 @@ def add_parsers(sub: Any) -> None:
     p.set_defaults(run=_run)
 
     p = sub.add_parser("bench", help="benchmarks that print their figures")
-    p.add_argument("which", choices=["loop", "recorder"])
+    p.add_argument("which", choices=["loop", "plan", "recorder"])
+    p.add_argument("--solve-only", action="store_true", help="plan: no task runs")
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
     p.add_argument("--realtime-seconds", type=float, default=60.0, help="loop: real-time run")
     p.set_defaults(run=_bench)

@@ -1,0 +1,94 @@
+"""How a recorded task run moved: the figures the plan and the baseline are compared on.
+
+From the recorded RobotStates (the robot's own signals; the plate's energy from the sim's
+truth): each phase end's TCP distance from the phase's target, the metabolic cost of eq. (4.1)
+(sum_j int (C tau_j^2 + tau_j dq_j)^+ dt, with the measured link torque tau_J, gravity
+included, as the motors deliver it), the peak rate of the commanded torque, and the peak energy
+in the task's spring plate.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+
+from tankguard.control.cartesian_impedance import BaselineController
+from tankguard.control.robot_model import RobotModel
+from tankguard.control.task import Task
+from tankguard.control.timeline import PhaseTimeline
+from tankguard.protocol.codec import decode, typename_of
+from tankguard.protocol.messages import RobotState, SimWorldTruth
+from tankguard.recording import read_messages
+from tankguard.recording.errors import RecordingError
+
+__all__ = ["MotionFigures", "baseline_peak_spring_energy", "motion_figures"]
+
+_STATE = typename_of(RobotState)
+_WORLD = typename_of(SimWorldTruth)
+
+
+@dataclass(frozen=True)
+class MotionFigures:
+    """phase_end_errors_mm: per phase; metabolic_cost_j [J]; peak_torque_rate [N m/s];
+    peak_plate_energy_j [J] (0 without the sim's truth)."""
+
+    phase_end_errors_mm: list[float]
+    metabolic_cost_j: float
+    peak_torque_rate: float
+    peak_plate_energy_j: float
+
+    def as_dict(self) -> dict[str, Any]:
+        """A plain dict for JSON."""
+        return asdict(self)
+
+
+def motion_figures(path: str | os.PathLike[str], task: Task) -> MotionFigures:
+    """The figures of a recorded run of task."""
+    times, positions, torques, velocities, commands = [], [], [], [], []
+    compression = 0.0
+    for message in read_messages(path, topics=None):
+        if message.typename == _STATE:
+            state = decode(message.payload, RobotState)
+            times.append(state.time)
+            positions.append(state.o_t_ee.reshape(4, 4, order="F")[:3, 3].copy())
+            torques.append(state.tau_j.copy())
+            velocities.append(state.dq.copy())
+            commands.append(state.tau_j_d.copy())
+        elif message.typename == _WORLD:
+            truth = decode(message.payload, SimWorldTruth)
+            compression = max(compression, truth.spring_compression)
+    if len(times) < 2:
+        raise RecordingError(f"{path} holds fewer than two RobotStates: no motion to judge")
+    t = (np.array(times) - times[0]) * 1e-9
+    tau, dq = np.array(torques), np.array(velocities)
+    dt = np.diff(t, append=t[-1] + (t[-1] - t[-2]))
+    power = task.controller.c_loss * tau**2 + tau * dq
+    metabolic = float(np.sum(np.maximum(power, 0.0) * dt[:, None]))
+    rate = np.abs(np.diff(np.array(commands), axis=0)) / np.diff(t)[:, None]
+    errors = []
+    for i, end in enumerate(PhaseTimeline(task).ends_ns):
+        k = min(int(np.searchsorted(t, end * 1e-9)), len(t) - 1)
+        target = np.array(task.phase_pose(i).position)
+        errors.append(round(float(np.linalg.norm(positions[k] - target)) * 1e3, 3))
+    stiffness = task.environment.spring_stiffness
+    return MotionFigures(
+        phase_end_errors_mm=errors,
+        metabolic_cost_j=round(metabolic, 3),
+        peak_torque_rate=round(float(rate.max()), 1),
+        peak_plate_energy_j=round(0.5 * stiffness * compression**2, 4),
+    )
+
+
+def baseline_peak_spring_energy(path: str | os.PathLike[str], task: Task) -> float:
+    """The baseline's Cartesian spring's largest potential energy in a recorded baseline run
+    [J]: the law replayed on the recorded states (it is deterministic) to read its spring."""
+    law = BaselineController(task, RobotModel())
+    peak = 0.0
+    for message in read_messages(path, topics=None):
+        if message.typename == _STATE:
+            law.tick(decode(message.payload, RobotState))
+            peak = max(peak, law.spring_energy())
+    return peak

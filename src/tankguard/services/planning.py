@@ -1,0 +1,77 @@
+"""`tankguard plan`: the task-based optimisation of a task file, with live progress, cached.
+
+Plans are cached by the task's content hash (and the plan format's version), so a task that has
+not changed is never planned twice: under $TANKGUARD_CACHE, else $XDG_CACHE_HOME/tankguard, else
+~/.cache/tankguard, in plans/<hash>.npz. `--force` plans again.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+from tankguard.control.plan import PLAN_FORMAT_VERSION, Plan, load_plan, save_plan
+from tankguard.control.planning.optimiser import Progress, optimise
+from tankguard.control.planning.peg_in_hole import problem_from_task
+from tankguard.control.task import Task
+
+__all__ = ["PlanOutcome", "cache_dir", "cached_plan_path", "plan_task", "print_progress"]
+
+
+def cache_dir() -> Path:
+    """Where plans are cached."""
+    if explicit := os.environ.get("TANKGUARD_CACHE"):
+        return Path(explicit)
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "tankguard"
+
+
+def cached_plan_path(task: Task) -> Path:
+    """The cache's file for this task's plan."""
+    return cache_dir() / "plans" / f"{task.content_hash}.v{PLAN_FORMAT_VERSION}.npz"
+
+
+@dataclass(frozen=True)
+class PlanOutcome:
+    """A plan, where it is, and whether it came from the cache."""
+
+    plan: Plan
+    path: Path
+    cached: bool
+
+
+def print_progress(progress: Progress) -> None:
+    """One line per tenth iteration (and the first) on stderr: the solver's live progress."""
+    if progress.iteration % 10:
+        return
+    print(
+        f"  iteration {progress.iteration:4d}  cost {progress.cost:12.6g}  "
+        f"violation {progress.violation * 1e3:7.3f} mm  {progress.elapsed_s:7.1f} s",
+        file=sys.stderr,
+        flush=True,
+    )
+
+
+def plan_task(
+    task: Task,
+    *,
+    output: Path | None = None,
+    force: bool = False,
+    progress: Callable[[Progress], None] | None = print_progress,
+) -> PlanOutcome:
+    """The task's plan: from the cache when it is there (and not force), else optimised, saved
+    to the cache and, when given, to output."""
+    cached = cached_plan_path(task)
+    if cached.exists() and not force:
+        plan = load_plan(cached, task_hash=task.content_hash)
+        from_cache = True
+    else:
+        plan = optimise(problem_from_task(task), progress)
+        save_plan(plan, cached)
+        from_cache = False
+    if output is not None and output.resolve() != cached.resolve():
+        save_plan(plan, output)
+    return PlanOutcome(plan, output or cached, from_cache)

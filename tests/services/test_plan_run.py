@@ -1,0 +1,123 @@
+"""The optimised plan end to end: `tankguard plan`, then the plan law over the services."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tankguard.analysis.motion_figures import motion_figures
+from tankguard.analysis.task_report import TaskReport
+from tankguard.control.plan import Plan, PlanMismatchError, load_plan, save_plan
+from tankguard.control.task import default_task
+from tankguard.protocol.transport import free_loopback_endpoint
+from tankguard.services.controller import CONTROL_LAWS, ControllerConfig
+from tankguard.services.errors import ServiceConfigError
+from tankguard.services.task_run import TaskRunConfig, run_task
+
+from .conftest import tankguard_command
+
+_PLAN_TIMEOUT_S = 900
+
+
+@pytest.fixture(scope="module")
+def cache(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
+    """A plan cache of this module's own, for the processes it starts and for itself."""
+    directory = tmp_path_factory.mktemp("cache")
+    before = os.environ.get("TANKGUARD_CACHE")
+    os.environ["TANKGUARD_CACHE"] = str(directory)
+    yield directory
+    if before is None:
+        del os.environ["TANKGUARD_CACHE"]
+    else:
+        os.environ["TANKGUARD_CACHE"] = before
+
+
+@pytest.fixture(scope="module")
+def planned(cache: Path) -> tuple[dict[str, object], str, Path]:
+    output = cache / "peg.npz"
+    result = subprocess.run(
+        tankguard_command("plan", "-o", str(output), "--json"),
+        capture_output=True,
+        text=True,
+        timeout=_PLAN_TIMEOUT_S,
+        check=False,
+    )
+    assert result.returncode == 0, result.stderr
+    return json.loads(result.stdout), result.stderr, output
+
+
+@pytest.fixture(scope="module")
+def plan_run(
+    planned: tuple[dict[str, object], str, Path], tmp_path_factory: pytest.TempPathFactory
+) -> tuple[TaskReport, Path]:
+    output = tmp_path_factory.mktemp("run") / "plan.mcap"
+    config = TaskRunConfig(controller="plan", output=output, endpoint=free_loopback_endpoint())
+    return run_task(config), output
+
+
+def test_plan_reports_progress_and_a_converged_plan(
+    planned: tuple[dict[str, object], str, Path],
+) -> None:
+    figures, progress, output = planned
+    assert figures["status"] in {"Solve_Succeeded", "Solved_To_Acceptable_Level"}
+    assert figures["from_cache"] is False
+    assert "iteration    0" in progress
+    assert "violation" in progress
+    plan = load_plan(output, task_hash=default_task().content_hash)
+    tolerance = default_task().controller.planning.position_tolerance
+    assert max(plan.metadata["phase_end_errors_mm"]) <= tolerance * 1e3 * 1.001
+    assert plan.metadata["peak_torque_rate"] < 1000.0
+    # The compression needs a stiff vertical spring; the rest of the task does not.
+    assert plan.metadata["peak_stiffness"]["k_v"] > 20_000.0
+
+
+def test_a_second_plan_comes_from_the_cache(planned: tuple[dict[str, object], str, Path]) -> None:
+    result = subprocess.run(
+        tankguard_command("plan", "--json"),
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+    assert result.returncode == 0, result.stderr
+    figures = json.loads(result.stdout)
+    assert figures["from_cache"] is True
+    assert figures["total_cost"] == planned[0]["total_cost"]
+
+
+def test_the_plan_completes_the_task_on_the_sim(plan_run: tuple[TaskReport, Path]) -> None:
+    report, output = plan_run
+    assert report.task_completed, report
+    assert report.spring_compression_mm == pytest.approx(10.0, abs=1.0)
+    assert not report.reflex
+    motion = motion_figures(output, default_task())
+    assert motion.metabolic_cost_j > 0.0
+    assert motion.peak_torque_rate < 1000.0
+
+
+def test_the_plan_law_refuses_another_tasks_plan(
+    planned: tuple[dict[str, object], str, Path], tmp_path: Path
+) -> None:
+    plan = load_plan(planned[2])
+    foreign = Plan(
+        task_hash="0" * 64,
+        dt_s=plan.dt_s,
+        q=plan.q,
+        dq=plan.dq,
+        tau_tb=plan.tau_tb,
+        tau_gravity=plan.tau_gravity,
+        stiffness=plan.stiffness,
+    )
+    path = tmp_path / "foreign.npz"
+    save_plan(foreign, path)
+    with pytest.raises(PlanMismatchError, match="not for this task"):
+        CONTROL_LAWS["plan"](ControllerConfig(law="plan", plan=path))
+    with pytest.raises(ServiceConfigError, match="tankguard plan"):
+        CONTROL_LAWS["plan"](ControllerConfig(law="plan", plan=tmp_path / "absent.npz"))
+    assert np.all(np.isfinite(plan.tau_command))
