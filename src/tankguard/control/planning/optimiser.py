@@ -21,6 +21,8 @@ all t (bspline). IPOPT with a limited-memory Hessian; the exact gradient by reve
 
 from __future__ import annotations
 
+import atexit
+import functools
 import math
 import shutil
 import tempfile
@@ -143,6 +145,15 @@ def c_compiler() -> str | None:
     return next((c for c in ("gcc", "cc", "clang") if shutil.which(c)), None)
 
 
+@functools.cache
+def _jit_directory() -> str:
+    """One directory a process for the JIT's sources and libraries, removed at its exit (the
+    derivatives are compiled lazily, so it must outlive each solve)."""
+    directory = tempfile.mkdtemp(prefix="tankguard-jit-")
+    atexit.register(shutil.rmtree, directory, ignore_errors=True)
+    return directory
+
+
 def _compiled(function: ca.Function, compiler: str | None) -> tuple[ca.Function, str]:
     """The function compiled to machine code when a C compiler is here (the step's rollout and
     its adjoint run ~30x faster than in CasADi's virtual machine); else itself."""
@@ -156,7 +167,7 @@ def _compiled(function: ca.Function, compiler: str | None) -> tuple[ca.Function,
             "compiler": compiler,
             "flags": ["-O1"],
             "verbose": False,
-            "directory": tempfile.mkdtemp(prefix="tankguard-jit-") + "/",
+            "directory": f"{_jit_directory()}/",
             "cleanup": True,
         },
     }
