@@ -4,13 +4,13 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
-from tankguard.protocol.messages import RobotState
+from tankguard.protocol.messages import RobotState, SafetyEvent, TankState
 from tankguard.protocol.robot import Vector
 
 if TYPE_CHECKING:
     from tankguard.control.task import GripperAction, Task
 
-__all__ = ["ControlLaw", "TaskLaw"]
+__all__ = ["ControlLaw", "SafetyLaw", "TaskLaw"]
 
 
 class ControlLaw(Protocol):
@@ -46,4 +46,19 @@ class TaskLaw(Protocol):
 
     def events(self, t_prev: int, t: int) -> list[GripperAction]:
         """The gripper actions due in (t_prev, t] of task time [ns]."""
+        ...
+
+
+@runtime_checkable
+class SafetyLaw(Protocol):
+    """A law with a safety layer: the service publishes its tanks every tick and its
+    transitions as they happen."""
+
+    @property
+    def tank_state(self) -> TankState | None:
+        """The last tick's tanks (None before the first tick)."""
+        ...
+
+    def take_events(self) -> list[SafetyEvent]:
+        """The transitions since the last call, in order."""
         ...

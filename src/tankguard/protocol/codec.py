@@ -45,6 +45,8 @@ MESSAGE_CLASSES: Final[tuple[type, ...]] = (
     messages.GripperMove,
     messages.GripperGrasp,
     messages.SimWorldTruth,
+    messages.TankState,
+    messages.SafetyEvent,
 )
 
 M = TypeVar("M")

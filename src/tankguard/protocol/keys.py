@@ -49,11 +49,13 @@ class RobotKeys:
         "gripper_state",
         "gripper_stop",
         "name",
+        "safety_events",
         "set_collision_behavior",
         "sim_ground_truth",
         "sim_prefix",
         "sim_world_truth",
         "state",
+        "tank_state",
     )
 
     def __init__(self, robot: str) -> None:
@@ -68,6 +70,8 @@ class RobotKeys:
         self.sim_prefix = f"{base}/sim"
         self.sim_ground_truth = f"{base}/sim/ground_truth"
         self.sim_world_truth = f"{base}/sim/world_truth"
+        self.tank_state = f"{base}/safety/tanks"
+        self.safety_events = f"{base}/safety/events"
         self.alive_prefix = f"{base}/alive"
         self.gripper_state = f"{base}/gripper/state"
         self.gripper_homing = f"{base}/gripper/srv/homing"

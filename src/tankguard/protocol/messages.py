@@ -12,6 +12,7 @@ from enum import IntEnum
 from typing import ClassVar, Final
 
 import numpy as np
+import numpy.typing as npt
 
 from tankguard.protocol.robot import GRIPPER_DEFAULT_EPSILON, NUM_JOINTS, Vector
 
@@ -25,9 +26,12 @@ __all__ = [
     "GripperState",
     "RobotMode",
     "RobotState",
+    "SafetyEvent",
+    "SafetyEventKind",
     "ServiceReply",
     "SimGroundTruth",
     "SimWorldTruth",
+    "TankState",
     "TorqueCommand",
 ]
 
@@ -263,3 +267,49 @@ class SimWorldTruth:
     peg_position: Vector
     peg_quat_wxyz: Vector
     peg_in_tcp: Vector
+
+
+@dataclass(slots=True)
+class TankState:
+    """The safety layer's energy tanks for one tick; see TankState.msg (mode: its MODE_*)."""
+
+    __msgtype__: ClassVar[str] = "tankguard_msgs/msg/TankState"
+
+    seq: int
+    time: int
+    task_time: int
+    mode: int
+    coupled: bool
+    energy: Vector
+    lower: Vector
+    upper: Vector
+    injected_power: Vector
+    drawn_power: Vector
+    kinetic_energy: float
+
+
+class SafetyEventKind(IntEnum):
+    """SafetyEvent.msg's KIND_* constants."""
+
+    STARTED = 0
+    COLLISION_DETECTED = 1
+    DRAIN_STARTED = 2
+    COMPLIANT = 3
+
+
+@dataclass(slots=True)
+class SafetyEvent:
+    """A transition of the safety layer; see SafetyEvent.msg (joints: a bool array)."""
+
+    __msgtype__: ClassVar[str] = "tankguard_msgs/msg/SafetyEvent"
+
+    seq: int
+    time: int
+    task_time: int
+    kind: int
+    mode: int
+    joints: npt.NDArray[np.bool_]
+    energy: Vector
+    kinetic_energy: float
+    plan_hash: str
+    task_hash: str

@@ -17,13 +17,22 @@ from typing import Final
 import zenoh
 
 from tankguard.control.cartesian_impedance import BaselineController
+from tankguard.control.energy_budget import load_budget
+from tankguard.control.guarded import GuardedController
 from tankguard.control.joint_impedance import HoldPose
-from tankguard.control.law import ControlLaw, TaskLaw
+from tankguard.control.law import ControlLaw, SafetyLaw, TaskLaw
+from tankguard.control.plan import load_plan
 from tankguard.control.robot_model import RobotModel
 from tankguard.control.task import Task, default_task, load_task
 from tankguard.protocol.codec import decode, encode
 from tankguard.protocol.errors import DecodeError
-from tankguard.protocol.messages import RobotMode, RobotState, TorqueCommand
+from tankguard.protocol.messages import (
+    RobotMode,
+    RobotState,
+    SafetyEvent,
+    TankState,
+    TorqueCommand,
+)
 from tankguard.protocol.transport import TransportConfig, TypedPublisher
 from tankguard.services.errors import ServiceConfigError, ServiceError
 from tankguard.services.gripper_client import GripperClient
@@ -39,11 +48,15 @@ _QUERY_TIMEOUT_S: Final = 10.0
 @dataclass(frozen=True)
 class ControllerConfig:
     """robot: the robot's name in the key space; law: a name of CONTROL_LAWS; task: the task
-    file of a task-running law (None: the shipped peg-in-hole task)."""
+    file of a task-running law (None: the shipped peg-in-hole task); plan: the plan file of
+    the guarded laws; budget: the energy budget (required by "guarded", optional for the
+    monitor-only "monitor")."""
 
     robot: str = "panda"
     law: str = "hold"
     task: Path | None = None
+    plan: Path | None = None
+    budget: Path | None = None
     transport: TransportConfig = field(default_factory=TransportConfig)
 
     def __post_init__(self) -> None:
@@ -51,18 +64,33 @@ class ControllerConfig:
             raise ServiceConfigError(
                 f"controller.law {self.law!r} is not known: valid are {sorted(CONTROL_LAWS)}"
             )
-        if self.task is not None:
-            object.__setattr__(self, "task", Path(self.task))
+        for name in ("task", "plan", "budget"):
+            if getattr(self, name) is not None:
+                object.__setattr__(self, name, Path(getattr(self, name)))
 
 
 def _task_of(config: ControllerConfig) -> Task:
     return default_task() if config.task is None else load_task(config.task)
 
 
+def _guarded(config: ControllerConfig, *, react: bool) -> GuardedController:
+    """The plan through the tanks; "monitor" (react=False) runs without a budget if none given."""
+    if config.plan is None:
+        raise ServiceConfigError(f"controller.law {config.law!r} needs controller.plan")
+    if react and config.budget is None:
+        raise ServiceConfigError("controller.law 'guarded' needs controller.budget: calibrate")
+    task = _task_of(config)
+    plan = load_plan(config.plan, task_hash=task.content_hash)
+    budget = None if config.budget is None else load_budget(config.budget)
+    return GuardedController(plan, task, budget, RobotModel(), react=react)
+
+
 # The laws a controller can run, by name; later issues add theirs here.
 CONTROL_LAWS: dict[str, Callable[[ControllerConfig], ControlLaw]] = {
     "hold": lambda config: HoldPose(),
     "baseline": lambda config: BaselineController(_task_of(config), RobotModel()),
+    "guarded": lambda config: _guarded(config, react=True),
+    "monitor": lambda config: _guarded(config, react=False),
 }
 
 
@@ -93,6 +121,9 @@ def run_controller(runtime: ServiceRuntime, law: ControlLaw) -> None:
     states = runtime.session.declare_subscriber(keys.state, zenoh.handlers.FifoChannel(256))
     commands = TypedPublisher(runtime.session, keys.command, TorqueCommand, realtime=True)
     task_law = law if isinstance(law, TaskLaw) else None
+    safety = law if isinstance(law, SafetyLaw) else None
+    tanks = TypedPublisher(runtime.session, keys.tank_state, TankState, realtime=False)
+    safety_events = TypedPublisher(runtime.session, keys.safety_events, SafetyEvent, realtime=False)
     gripper = GripperClient(runtime.session, keys, SERVICE) if task_law is not None else None
     if task_law is not None:
         _set_collision_behavior(runtime, task_law)
@@ -119,6 +150,10 @@ def run_controller(runtime: ServiceRuntime, law: ControlLaw) -> None:
         before = task_law.elapsed_ns
         tau = task_law.tick(state)
         commands.put(TorqueCommand(seq=state.seq, tau_d=tau))
+        if safety is not None and safety.tank_state is not None:
+            tanks.put(safety.tank_state)
+            for event in safety.take_events():
+                safety_events.put(event)
         for action in task_law.events(before, task_law.elapsed_ns):
             gripper.request(action)
         gripper.poll()

@@ -1,0 +1,64 @@
+"""`tankguard calibrate`: the energy budget of a plan from completed runs of it (eq. 31).
+
+A calibration run is a run of the plan under the monitor-only law (or a guarded run the safety
+layer never stopped) whose task was completed: its TankState messages hold the power the
+tank-routed command drew, tick by tick, and its first SafetyEvent names the plan and task it
+ran. A run of another plan, an incomplete run, or one the safety layer stopped is refused.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from pathlib import Path
+
+from tankguard.analysis.guard_report import read_guard_trace
+from tankguard.analysis.task_report import task_report
+from tankguard.control.energy_budget import (
+    DEFAULT_MARGIN_J,
+    CalibrationError,
+    CalibrationRun,
+    EnergyBudget,
+    build_budget,
+    plan_content_hash,
+)
+from tankguard.control.plan import Plan
+from tankguard.protocol.messages import SafetyEventKind
+
+__all__ = ["calibrate", "calibration_run"]
+
+
+def calibration_run(path: str | os.PathLike[str], plan: Plan) -> CalibrationRun:
+    """The drawn power of one recorded run of plan; CalibrationError naming why it cannot be."""
+    trace = read_guard_trace(path)
+    if not len(trace.task_time_ns):
+        raise CalibrationError(
+            f"{path} has no TankState: record a run with the 'monitor' or 'guarded' law"
+        )
+    started = next((e for e in trace.events if e.kind == SafetyEventKind.STARTED), None)
+    if started is None:
+        raise CalibrationError(f"{path} has no STARTED SafetyEvent: which plan ran is unknown")
+    expected = plan_content_hash(plan)
+    if started.plan_hash != expected or started.task_hash != plan.task_hash:
+        raise CalibrationError(
+            f"{path} ran plan {started.plan_hash!r} of task {started.task_hash!r}, not this plan "
+            f"({expected!r} of task {plan.task_hash!r})"
+        )
+    if any(e.kind == SafetyEventKind.DRAIN_STARTED for e in trace.events):
+        raise CalibrationError(f"{path}: the safety layer stopped this run; it cannot calibrate")
+    if not task_report(path).task_completed:
+        raise CalibrationError(f"{path}: the task was not completed; it cannot calibrate")
+    return CalibrationRun(trace.task_time_ns, trace.drawn_power)
+
+
+def calibrate(
+    runs: Sequence[Path], plan: Plan, *, initial_energy: float, margin: float = DEFAULT_MARGIN_J
+) -> EnergyBudget:
+    """The budget of plan from recorded runs of it (control.energy_budget: how it is made)."""
+    return build_budget(
+        [calibration_run(path, plan) for path in runs],
+        plan,
+        initial_energy=initial_energy,
+        margin=margin,
+        metadata={"recordings": [path.name for path in runs]},
+    )

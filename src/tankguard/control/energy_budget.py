@@ -1,0 +1,262 @@
+"""The energy budget: what dynamic energy injection puts into each tank along the task (eq. 31).
+
+The thesis injects the power of a completed run, P_TB,completed = tau_measured dq_measured
+(eq. 31), because the optimiser's nominal power differed too much from the robot's. For a tank
+to stay level in a nominal run, what is injected must be what will be drawn from it: so the
+budget holds the power the tank-routed command drew in calibration runs, tau_c dq (the control
+torque times the measured velocity, TankState.drawn_power), per joint, not the optimiser's
+tau_TB dq* nor the joint-torque sensor's tau_J dq (which also carries gravity and friction).
+
+- power[i, j]: the mean drawn power of joint j over [t_i, t_i + dt) on the plan's grid [W],
+  averaged over the calibration runs; energy binned tick by tick, so that injecting it over a
+  bin puts back exactly what a calibration run drew there.
+- lower, upper: each tank's bounds [J] per grid sample, E_TF -/+ (margin + spread_j), constant
+  along the task as in the thesis (Fig. 11); spread_j is the largest excursion a calibration
+  run's tank makes when replayed against the averaged power (0 for a single run): bounds at
+  least as wide as the runs' own scatter, plus a margin for what they did not show.
+- initial_energy: H_j(0) = E_TF [J] (eq. 30).
+- plan_hash and task_hash: the plan and the task it was calibrated for; a guarded run refuses
+  a budget of another plan or task (BudgetMismatchError).
+
+A budget file is an .npz with these arrays and one JSON metadata entry, as a plan file.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import zipfile
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Final, NamedTuple
+
+import numpy as np
+
+from tankguard.control.errors import ControlError
+from tankguard.control.plan import Plan
+from tankguard.protocol.robot import NUM_JOINTS, Vector
+
+__all__ = [
+    "BUDGET_FORMAT_VERSION",
+    "DEFAULT_MARGIN_J",
+    "BudgetFileError",
+    "BudgetMismatchError",
+    "CalibrationError",
+    "CalibrationRun",
+    "EnergyBudget",
+    "build_budget",
+    "load_budget",
+    "plan_content_hash",
+    "save_budget",
+]
+
+BUDGET_FORMAT_VERSION: Final = 1
+DEFAULT_MARGIN_J: Final = 0.1
+"""[J] the bounds' half-width beyond the calibration runs' spread (see the module docstring)."""
+
+_ARRAYS: Final = ("power", "lower", "upper", "initial_energy")
+_METADATA: Final = "metadata_json"
+
+
+class BudgetFileError(ControlError):
+    """A budget file cannot be read: missing, truncated, not a budget, or invalid."""
+
+
+class BudgetMismatchError(ControlError):
+    """A budget was calibrated for another plan or task, or is of another format version."""
+
+
+class CalibrationError(ControlError):
+    """Calibration runs cannot make a budget: none, truncated, non-finite or too wide bounds."""
+
+
+def plan_content_hash(plan: Plan) -> str:
+    """sha256 of what a plan commands: its task hash, grid and arrays (not its metadata)."""
+    digest = hashlib.sha256(f"tankguard-plan-1:{plan.task_hash}:{plan.dt_s!r}".encode())
+    for array in (plan.q, plan.dq, plan.tau_tb, plan.tau_gravity, plan.stiffness):
+        digest.update(np.ascontiguousarray(array, dtype="<f8").tobytes())
+    return digest.hexdigest()
+
+
+class CalibrationRun(NamedTuple):
+    """One calibration run's ticks: task time [ns] from the first tick and drawn power [W]."""
+
+    elapsed_ns: Vector
+    drawn_power: Vector
+
+
+@dataclass(frozen=True, eq=False)
+class EnergyBudget:
+    """Per-joint injected power and bounds on a plan's grid; see the module docstring."""
+
+    plan_hash: str
+    task_hash: str
+    dt_s: float
+    power: Vector
+    lower: Vector
+    upper: Vector
+    initial_energy: Vector
+    metadata: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.dt_s) and self.dt_s > 0.0):
+            raise ControlError(f"a budget's dt_s must be > 0, got {self.dt_s}")
+        n = self.power.shape[0]
+        for name in ("power", "lower", "upper"):
+            array = getattr(self, name)
+            if array.shape != (n, NUM_JOINTS) or not np.all(np.isfinite(array)):
+                raise ControlError(
+                    f"budget array {name} must be finite of shape ({n}, {NUM_JOINTS}), "
+                    f"got {array.shape}"
+                )
+        energy = self.initial_energy
+        if energy.shape != (NUM_JOINTS,) or not np.all(np.isfinite(energy)):
+            raise ControlError(f"a budget's initial_energy must be 7 finite numbers, got {energy}")
+        if not (np.all(self.lower > 0.0) and np.all(self.lower < energy)
+                and np.all(self.upper > energy)):
+            raise ControlError("a budget's bounds must satisfy 0 < lower < initial_energy < upper")
+
+    def check(
+        self, *, plan_hash: str | None, task_hash: str | None, source: str = "the energy budget"
+    ) -> None:
+        """Refuse, by name, a budget calibrated for another plan or task (None: not checked)."""
+        for what, found, expected in (
+            ("plan", self.plan_hash, plan_hash),
+            ("task", self.task_hash, task_hash),
+        ):
+            if expected is not None and found != expected:
+                raise BudgetMismatchError(
+                    f"{source} was calibrated for {what} {found!r}, not for this {what} "
+                    f"({expected!r}): calibrate with a run of this {what}"
+                )
+
+    @property
+    def dt_ns(self) -> int:
+        """The grid's step [ns]."""
+        return round(self.dt_s * 1e9)
+
+    def index(self, elapsed_ns: int) -> int:
+        """The grid bin of a task time [ns]: [t_i, t_i + dt) is bin i; held beyond the ends."""
+        return min(max(elapsed_ns // self.dt_ns, 0), int(self.power.shape[0]) - 1)
+
+
+def _binned_power(run: CalibrationRun, dt_ns: int, samples: int) -> Vector:
+    """The run's energy per grid bin over dt: as the tank integrates it, tick by tick."""
+    elapsed = np.asarray(run.elapsed_ns, dtype=np.int64)
+    steps = np.diff(elapsed, prepend=elapsed[:1]) * 1e-9
+    bins = np.minimum(elapsed // dt_ns, samples - 1)
+    energy = np.zeros((samples, NUM_JOINTS))
+    np.add.at(energy, bins, run.drawn_power * steps[:, None])
+    binned: Vector = energy / (dt_ns * 1e-9)
+    return binned
+
+
+def build_budget(
+    runs: Sequence[CalibrationRun],
+    plan: Plan,
+    *,
+    initial_energy: float,
+    margin: float = DEFAULT_MARGIN_J,
+    metadata: dict[str, Any] | None = None,
+) -> EnergyBudget:
+    """The budget of a plan from its calibration runs (module docstring: how bounds are set)."""
+    if not runs:
+        raise CalibrationError("calibration needs at least one completed run")
+    if not (np.isfinite(margin) and margin >= 0.0):
+        raise CalibrationError(f"the margin must be finite and >= 0 J, got {margin}")
+    samples = plan.q.shape[0]
+    dt_ns = round(plan.dt_s * 1e9)
+    duration_ns = round(plan.duration_s * 1e9)
+    powers = []
+    for i, run in enumerate(runs):
+        elapsed = np.asarray(run.elapsed_ns)
+        drawn = np.asarray(run.drawn_power)
+        if elapsed.ndim != 1 or drawn.shape != (elapsed.shape[0], NUM_JOINTS):
+            raise CalibrationError(f"run {i}: expected n times and (n, 7) powers")
+        if not np.all(np.isfinite(drawn)):
+            raise CalibrationError(f"run {i}: its drawn power is not finite")
+        end = int(elapsed[-1]) if elapsed.size else 0
+        if end < duration_ns - dt_ns:
+            raise CalibrationError(
+                f"run {i} ends at {end * 1e-9:.3f} s of the task's {plan.duration_s:.3f} s: "
+                "only a completed run can calibrate"
+            )
+        powers.append(_binned_power(run, dt_ns, samples))
+    power = np.mean(powers, axis=0)
+    # How far each run's tank would stray with the averaged injection: the runs' own scatter.
+    spread = np.max(
+        [np.max(np.abs(np.cumsum((power - p) * plan.dt_s, axis=0)), axis=0) for p in powers],
+        axis=0,
+    )
+    half_width = margin + spread
+    energy = np.full(NUM_JOINTS, initial_energy)
+    if np.any(half_width >= energy):
+        raise CalibrationError(
+            f"bounds of E_TF -/+ {np.round(half_width, 3).tolist()} J would reach an empty tank "
+            f"(E_TF = {initial_energy} J): lower the margin or raise e_tf"
+        )
+    facts = {"runs": len(runs), "margin_j": margin, "spread_j": spread.tolist()}
+    return EnergyBudget(
+        plan_hash=plan_content_hash(plan),
+        task_hash=plan.task_hash,
+        dt_s=plan.dt_s,
+        power=power,
+        lower=np.tile(energy - half_width, (samples, 1)),
+        upper=np.tile(energy + half_width, (samples, 1)),
+        initial_energy=energy,
+        metadata={**facts, **(metadata or {})},
+    )
+
+
+def save_budget(budget: EnergyBudget, path: Path) -> None:
+    """Write the budget to path (.npz), atomically."""
+    metadata = {
+        "format_version": BUDGET_FORMAT_VERSION,
+        "plan_hash": budget.plan_hash,
+        "task_hash": budget.task_hash,
+        "dt_s": budget.dt_s,
+        "facts": budget.metadata,
+    }
+    arrays: dict[str, Any] = {name: getattr(budget, name) for name in _ARRAYS}
+    arrays[_METADATA] = np.array(json.dumps(metadata))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    partial = path.with_name(path.name + ".partial")
+    with partial.open("wb") as stream:
+        np.savez_compressed(stream, **arrays)
+    partial.replace(path)
+
+
+def load_budget(
+    path: Path, *, plan_hash: str | None = None, task_hash: str | None = None
+) -> EnergyBudget:
+    """Read a budget; refuse one calibrated for another plan or task (BudgetMismatchError)."""
+    try:
+        with np.load(path, allow_pickle=False) as archive:
+            missing = [name for name in (*_ARRAYS, _METADATA) if name not in archive.files]
+            if missing:
+                raise BudgetFileError(f"{path} is not an energy budget: it lacks {missing}")
+            arrays = {name: np.array(archive[name], dtype=np.float64) for name in _ARRAYS}
+            metadata = json.loads(str(archive[_METADATA]))
+    except FileNotFoundError:
+        raise BudgetFileError(f"no energy budget at {path}") from None
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile, json.JSONDecodeError) as exc:
+        raise BudgetFileError(f"{path} is not a readable energy budget ({exc})") from None
+    version = metadata.get("format_version")
+    if version != BUDGET_FORMAT_VERSION:
+        raise BudgetMismatchError(
+            f"{path} has budget format {version!r}; this tankguard reads format "
+            f"{BUDGET_FORMAT_VERSION}: calibrate again"
+        )
+    try:
+        budget = EnergyBudget(
+            plan_hash=str(metadata["plan_hash"]),
+            task_hash=str(metadata["task_hash"]),
+            dt_s=float(metadata["dt_s"]),
+            metadata=dict(metadata.get("facts", {})),
+            **arrays,
+        )
+    except (KeyError, TypeError, ValueError, ControlError) as exc:
+        raise BudgetFileError(f"{path} holds an invalid energy budget ({exc})") from None
+    budget.check(plan_hash=plan_hash, task_hash=task_hash, source=str(path))
+    return budget
