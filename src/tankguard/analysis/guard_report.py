@@ -74,7 +74,8 @@ class GuardReport:
     interventions: drains started; detections: collisions detected (in monitor-only mode too);
     first_detection_s, detected_joints: the first detection's task time and joints (1-based);
     compliant_s: when the arm turned compliant; min_margin_lower_j, min_margin_upper_j: the
-    tanks' smallest distance to each bound per joint [J], over the ticks the tanks were coupled.
+    tanks' smallest distance to each bound per joint [J], over the ticks the tanks were coupled
+    (None without bounds: a monitor-only run without a budget).
     """
 
     guard_mode: str
@@ -83,13 +84,17 @@ class GuardReport:
     first_detection_s: float | None
     detected_joints: list[int]
     compliant_s: float | None
-    min_margin_lower_j: list[float]
-    min_margin_upper_j: list[float]
+    min_margin_lower_j: list[float | None]
+    min_margin_upper_j: list[float | None]
     final_energy_j: list[float]
 
     def as_dict(self) -> dict[str, Any]:
         """A plain dict for JSON."""
         return asdict(self)
+
+
+def _rounded(values: Vector) -> list[float | None]:
+    return [round(float(x), 4) if np.isfinite(x) else None for x in values]
 
 
 def _first(events: list[SafetyEvent], kind: SafetyEventKind) -> SafetyEvent | None:
@@ -117,7 +122,7 @@ def guard_report(path: str | os.PathLike[str]) -> GuardReport:
         if detected is None
         else [int(j) + 1 for j in np.flatnonzero(detected.joints)],
         compliant_s=None if compliant is None else compliant.task_time * 1e-9,
-        min_margin_lower_j=[round(float(x), 4) for x in lower],
-        min_margin_upper_j=[round(float(x), 4) for x in upper],
+        min_margin_lower_j=_rounded(lower),
+        min_margin_upper_j=_rounded(upper),
         final_energy_j=[round(float(x), 4) for x in trace.energy[-1]] if len(trace.energy) else [],
     )

@@ -12,7 +12,11 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
+from tankguard.analysis.calibration import calibrate
+from tankguard.analysis.guard_report import GuardReport, guard_report
 from tankguard.analysis.task_report import TaskReport, task_report
+from tankguard.control.energy_budget import save_budget
+from tankguard.control.plan import load_plan
 from tankguard.control.task import default_task, load_task
 from tankguard.protocol.transport import DEFAULT_ENDPOINT
 from tankguard.services import launcher
@@ -20,18 +24,21 @@ from tankguard.services.config_file import dump_toml
 from tankguard.services.controller import CONTROL_LAWS
 from tankguard.services.errors import LaunchError, ServiceConfigError
 
-__all__ = ["TaskRunConfig", "run_task"]
+__all__ = ["TaskRunConfig", "run_guarded", "run_task"]
 
 
 @dataclass(frozen=True)
 class TaskRunConfig:
-    """controller: a task law of CONTROL_LAWS; task: the task file (None: the shipped one)."""
+    """controller: a task law of CONTROL_LAWS; task: the task file (None: the shipped one);
+    plan, budget: the plan and energy budget files of the guarded laws."""
 
     controller: str = "baseline"
     task: Path | None = None
     output: Path = Path("recordings/task.mcap")
     seed: int = 0
     endpoint: str = DEFAULT_ENDPOINT
+    plan: Path | None = None
+    budget: Path | None = None
 
     def __post_init__(self) -> None:
         if self.controller not in CONTROL_LAWS or self.controller == "hold":
@@ -47,8 +54,10 @@ def run_task(config: TaskRunConfig) -> TaskReport:
         for key, value in dataclasses.asdict(task.environment).items()
     }
     controller: dict[str, object] = {"law": config.controller}
-    if config.task is not None:
-        controller["task"] = str(config.task.resolve())
+    for name in ("task", "plan", "budget"):
+        path = getattr(config, name)
+        if path is not None:
+            controller[name] = str(path.resolve())
     with tempfile.TemporaryDirectory() as tmp:
         stack_toml = Path(tmp) / "stack.toml"
         stack_toml.write_text(
@@ -70,3 +79,22 @@ def run_task(config: TaskRunConfig) -> TaskReport:
         if launcher.main(stack) != 0:
             raise LaunchError("the task's stack did not run to its end (see above)")
     return task_report(config.output)
+
+
+def run_guarded(config: TaskRunConfig) -> tuple[TaskReport, GuardReport]:
+    """The thesis's workflow (Fig. 3) for one plan: without a budget, first a monitor-only
+    calibration run (beside the output: .calibration.mcap, its budget .budget.npz), then the
+    guarded run; the task's and the safety layer's figures of the guarded run."""
+    if config.plan is None:
+        raise ServiceConfigError("a guarded run needs --plan PLAN (made by `tankguard plan`)")
+    budget = config.budget
+    if budget is None:
+        calibration = config.output.with_suffix(".calibration.mcap")
+        monitor = dataclasses.replace(config, controller="monitor", output=calibration)
+        run_task(monitor)
+        task = default_task() if config.task is None else load_task(config.task)
+        plan = load_plan(config.plan, task_hash=task.content_hash)
+        budget = config.output.with_suffix(".budget.npz")
+        save_budget(calibrate([calibration], plan, initial_energy=task.controller.e_tf), budget)
+    guarded = dataclasses.replace(config, controller="guarded", budget=budget)
+    return run_task(guarded), guard_report(config.output)

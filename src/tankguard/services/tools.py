@@ -1,4 +1,4 @@
-"""The tool subcommands: recover, info, demo and bench."""
+"""The tool subcommands: recover, info, demo, run, calibrate and bench."""
 
 from __future__ import annotations
 
@@ -8,8 +8,13 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+from tankguard.analysis.calibration import calibrate
+from tankguard.analysis.guard_report import guard_report
 from tankguard.analysis.summary import summarize
-from tankguard.bench import loop, recorder
+from tankguard.bench import controller, loop, recorder
+from tankguard.control.energy_budget import DEFAULT_MARGIN_J, save_budget
+from tankguard.control.plan import load_plan
+from tankguard.control.task import default_task, load_task
 from tankguard.recording import recover
 from tankguard.services import task_run
 
@@ -56,19 +61,41 @@ def _demo(args: argparse.Namespace) -> int:
 
 def _run(args: argparse.Namespace) -> int:
     config = task_run.TaskRunConfig(
-        controller=args.controller, task=args.task, output=args.output, seed=args.seed
+        controller=args.controller,
+        task=args.task,
+        output=args.output,
+        seed=args.seed,
+        plan=args.plan,
+        budget=args.budget,
     )
-    report = task_run.run_task(config)
-    _print_figures(report.as_dict(), args.json)
+    if config.controller == "guarded":
+        report, guard = task_run.run_guarded(config)
+        figures = {**report.as_dict(), **guard.as_dict()}
+    else:
+        report = task_run.run_task(config)
+        figures = report.as_dict()
+        if config.controller == "monitor":
+            figures.update(guard_report(config.output).as_dict())
+    _print_figures(figures, args.json)
     return 0 if report.task_completed else 2
 
 
+def _calibrate(args: argparse.Namespace) -> int:
+    task = default_task() if args.task is None else load_task(args.task)
+    plan = load_plan(args.plan, task_hash=task.content_hash)
+    budget = calibrate(args.runs, plan, initial_energy=task.controller.e_tf, margin=args.margin)
+    save_budget(budget, args.output)
+    print(f"calibrate: wrote {args.output} from {len(args.runs)} run(s): {budget.metadata}")
+    return 0
+
+
 def _bench(args: argparse.Namespace) -> int:
-    figures: dict[str, Any] = (
-        loop.run(realtime_seconds=args.realtime_seconds)
-        if args.which == "loop"
-        else recorder.run()
-    )
+    benches: dict[str, Any] = {
+        "loop": lambda: loop.run(realtime_seconds=args.realtime_seconds),
+        "recorder": recorder.run,
+        "controller": controller.run,
+    }
+    figures: dict[str, Any] = benches[args.which]()
     _print_figures(figures, args.json)
     return 0
 
@@ -93,11 +120,23 @@ def add_parsers(sub: Any) -> None:
     p.add_argument("--task", type=Path, help="task file (default: the shipped peg-in-hole)")
     p.add_argument("--output", "-o", type=Path, default=Path("recordings/task.mcap"))
     p.add_argument("--seed", type=int, default=0, help="the sim's noise seed")
+    p.add_argument("--plan", type=Path, help="guarded, monitor: the plan file")
+    p.add_argument("--budget", type=Path, help="guarded, monitor: the energy budget file")
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
     p.set_defaults(run=_run)
 
+    p = sub.add_parser("calibrate", help="the energy budget of a plan from completed runs of it")
+    p.add_argument("runs", type=Path, nargs="+", help="recordings of monitor (or guarded) runs")
+    p.add_argument("--plan", type=Path, required=True, help="the plan the runs ran")
+    p.add_argument("--task", type=Path, help="task file (default: the shipped peg-in-hole)")
+    p.add_argument("--output", "-o", type=Path, required=True, help="the budget file to write")
+    p.add_argument(
+        "--margin", type=float, default=DEFAULT_MARGIN_J, help="bounds beyond the runs' spread [J]"
+    )
+    p.set_defaults(run=_calibrate)
+
     p = sub.add_parser("bench", help="benchmarks that print their figures")
-    p.add_argument("which", choices=["loop", "recorder"])
+    p.add_argument("which", choices=["loop", "recorder", "controller"])
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
     p.add_argument("--realtime-seconds", type=float, default=60.0, help="loop: real-time run")
     p.set_defaults(run=_bench)

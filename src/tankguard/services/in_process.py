@@ -1,0 +1,120 @@
+"""A task run in one process, without transport: the emulated robot, its hand, a task law.
+
+DESIGN.md's batch mode: the cores the services wrap, driven tick by tick in lock-step, with
+what the recorder would have written (the robot's states and the controller's commands, tanks
+and safety events, the hand's state at 100 Hz, the world's truth) in an MCAP file, so the same
+analysis reads both. It also offers what the robot-server does not: sim-only pushes on the
+robot's bodies at chosen task times (an unplanned collision, a hand moving the arm).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Final
+
+import numpy as np
+
+from tankguard.control.law import SafetyLaw, TaskLaw
+from tankguard.protocol.codec import decode, encode, typename_of
+from tankguard.protocol.keys import RobotKeys
+from tankguard.protocol.messages import GripperGrasp, GripperMove, TorqueCommand
+from tankguard.recording import McapWriter, WriterOptions
+from tankguard.services.errors import ServiceConfigError
+from tankguard.services.gripper_client import request_payload
+from tankguard.services.sim_backend import SimBackend
+from tankguard.sim_robot import SimConfig
+
+__all__ = ["Push", "run_in_process"]
+
+_GRIPPER_STATE_EVERY: Final = 10  # ticks, as the robot-server: GripperState at 100 Hz
+
+
+@dataclass(frozen=True)
+class Push:
+    """Sim only: a wrench [N, N m] (base frame, at the body's centre of mass) on a robot body
+    over [start_s, start_s + duration_s) of task time."""
+
+    body: str
+    wrench: tuple[float, float, float, float, float, float]
+    start_s: float
+    duration_s: float
+
+    def __post_init__(self) -> None:
+        if len(self.wrench) != 6 or not np.all(np.isfinite(self.wrench)):
+            raise ServiceConfigError(f"a push's wrench must be 6 finite numbers: {self.wrench}")
+        if not (self.start_s >= 0.0 and self.duration_s > 0.0):
+            raise ServiceConfigError(f"a push needs start_s >= 0 and duration_s > 0: {self}")
+
+    def active(self, elapsed_ns: int) -> bool:
+        """Does it act at this task time [ns]?"""
+        t = elapsed_ns * 1e-9
+        return self.start_s <= t < self.start_s + self.duration_s
+
+
+class _Recording:
+    """Messages into the MCAP under the keys the services publish on, at robot time."""
+
+    def __init__(self, writer: McapWriter) -> None:
+        self._writer = writer
+
+    def put(self, key: str, message: object, time_ns: int) -> None:
+        self._writer.write(key, typename_of(type(message)), encode(message), time_ns)
+
+
+def run_in_process(
+    law: TaskLaw,
+    config: SimConfig,
+    output: Path,
+    *,
+    ticks: int | None = None,
+    pushes: Sequence[Push] = (),
+    robot: str = "panda",
+) -> None:
+    """Run the law for ticks (None: the task's duration) and record the run to output."""
+    keys = RobotKeys(robot)
+    backend = SimBackend(config)
+    sim = backend.robot
+    sim.set_collision_behavior(law.task.controller.collision_behavior.to_message())
+    safety = law if isinstance(law, SafetyLaw) else None
+    ticks = round(law.task.duration * 1000) if ticks is None else ticks
+    pushing: set[int] = set()
+    with McapWriter(output, WriterOptions(overwrite=True)) as writer:
+        record = _Recording(writer)
+        state = backend.state
+        for _ in range(ticks):
+            record.put(keys.state, state, state.time)
+            before = law.elapsed_ns
+            command = TorqueCommand(seq=state.seq, tau_d=law.tick(state))
+            record.put(keys.command, command, state.time)
+            if safety is not None and safety.tank_state is not None:
+                record.put(keys.tank_state, safety.tank_state, state.time)
+                for event in safety.take_events():
+                    record.put(keys.safety_events, event, state.time)
+            for action in law.events(before, law.elapsed_ns):
+                _start_gripper_action(backend, keys, request_payload(keys, action))
+            now = {i for i, push in enumerate(pushes) if push.active(law.elapsed_ns)}
+            for i in pushing - now:
+                sim.apply_external_wrench(pushes[i].body, np.zeros(6))
+            for i in now:
+                sim.apply_external_wrench(pushes[i].body, np.array(pushes[i].wrench))
+            pushing = now
+            state, _ = backend.step(command)
+            backend.hand.poll()
+            if state.seq % _GRIPPER_STATE_EVERY == 0:
+                record.put(keys.gripper_state, backend.hand.state(state.time), state.time)
+            world = backend.world_truth()
+            if world is not None:
+                record.put(keys.sim_world_truth, world, state.time)
+
+
+def _start_gripper_action(backend: SimBackend, keys: RobotKeys, request: tuple[str, bytes]) -> None:
+    """Start an action as the gripper server would on receiving the controller's query."""
+    key, payload = request
+    if key == keys.gripper_grasp:
+        backend.hand.start_grasp(decode(payload, GripperGrasp))
+    elif key == keys.gripper_move:
+        backend.hand.start_move(decode(payload, GripperMove))
+    else:
+        backend.hand.start_homing()
