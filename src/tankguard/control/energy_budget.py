@@ -8,8 +8,8 @@ torque times the measured velocity, TankState.drawn_power), per joint, not the o
 tau_TB dq* nor the joint-torque sensor's tau_J dq (which also carries gravity and friction).
 
 - power[i, j]: the mean drawn power of joint j over [t_i, t_i + dt) on the plan's grid [W],
-  averaged over the calibration runs; energy binned tick by tick, so that injecting it over a
-  bin puts back exactly what a calibration run drew there.
+  averaged over the calibration runs; binned tick by tick, weighted by each tick's step, so
+  that injecting it over a bin's ticks puts back exactly what a calibration run drew there.
 - lower, upper: each tank's bounds [J] per grid sample, E_TF -/+ (margin + spread_j), constant
   along the task as in the thesis (Fig. 11); spread_j is the largest excursion a calibration
   run's tank makes when replayed against the averaged power (0 for a single run): bounds at
@@ -142,13 +142,18 @@ class EnergyBudget:
 
 
 def _binned_power(run: CalibrationRun, dt_ns: int, samples: int) -> Vector:
-    """The run's energy per grid bin over dt: as the tank integrates it, tick by tick."""
+    """The run's mean drawn power per grid bin, weighted by the ticks' steps as the tank
+    integrates it (tick k adds P_k dt_k): injected over the same ticks, it is what was drawn."""
     elapsed = np.asarray(run.elapsed_ns, dtype=np.int64)
     steps = np.diff(elapsed, prepend=elapsed[:1]) * 1e-9
     bins = np.minimum(elapsed // dt_ns, samples - 1)
     energy = np.zeros((samples, NUM_JOINTS))
     np.add.at(energy, bins, run.drawn_power * steps[:, None])
-    binned: Vector = energy / (dt_ns * 1e-9)
+    durations = np.zeros(samples)
+    np.add.at(durations, bins, steps)
+    binned: Vector = np.divide(
+        energy, durations[:, None], out=np.zeros_like(energy), where=durations[:, None] > 0.0
+    )
     return binned
 
 

@@ -1,0 +1,122 @@
+"""The energy budget (eq. 31): binned like the tank integrates, bounds, and its file's refusals."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tankguard.control.energy_budget import (
+    BudgetFileError,
+    BudgetMismatchError,
+    CalibrationError,
+    CalibrationRun,
+    build_budget,
+    load_budget,
+    plan_content_hash,
+    save_budget,
+)
+from tankguard.control.plan import Plan
+
+_DT_NS = 10_000_000  # a 10 ms plan grid, 1 ms ticks
+
+
+def _plan(seconds: float = 1.0, task_hash: str = "task-a") -> Plan:
+    n = round(seconds / 0.01) + 1
+    t = np.arange(n)[:, None] * 0.01
+    return Plan(
+        task_hash=task_hash,
+        dt_s=0.01,
+        q=np.sin(t + np.arange(7)),
+        dq=np.cos(t + np.arange(7)),
+        tau_tb=np.ones((n, 7)),
+        tau_gravity=np.zeros((n, 7)),
+        stiffness=np.zeros((n, 3)),
+    )
+
+
+def _run(plan: Plan, seed: int, scale: float = 1.0) -> CalibrationRun:
+    elapsed = np.arange(round(plan.duration_s * 1000) + 1, dtype=np.int64) * 1_000_000
+    rng = np.random.default_rng(seed)
+    return CalibrationRun(elapsed, scale * rng.normal(size=(elapsed.size, 7)))
+
+
+def test_one_run_is_put_back_bin_by_bin_and_its_bounds_are_the_margin() -> None:
+    plan = _plan()
+    run = _run(plan, 0)
+    budget = build_budget([run], plan, initial_energy=0.65, margin=0.1)
+    # Each bin injects what the run drew there, as the tank integrates it (tick k: P_k dt_k).
+    steps = np.diff(run.elapsed_ns, prepend=0) * 1e-9
+    drawn = np.zeros((plan.q.shape[0], 7))
+    np.add.at(drawn, run.elapsed_ns // _DT_NS, run.drawn_power * steps[:, None])
+    durations = np.zeros(plan.q.shape[0])
+    np.add.at(durations, run.elapsed_ns // _DT_NS, steps)
+    np.testing.assert_allclose(budget.power * durations[:, None], drawn, atol=1e-15)
+    np.testing.assert_allclose(budget.lower, 0.55)
+    np.testing.assert_allclose(budget.upper, 0.75)
+    assert budget.plan_hash == plan_content_hash(plan)
+    assert budget.task_hash == "task-a"
+    assert budget.index(0) == 0
+    assert budget.index(_DT_NS - 1) == 0
+    assert budget.index(_DT_NS) == 1
+    assert budget.index(10**12) == plan.q.shape[0] - 1
+
+
+def test_the_runs_scatter_widens_the_bounds() -> None:
+    plan = _plan()
+    budget = build_budget([_run(plan, 1), _run(plan, 2)], plan, initial_energy=0.65, margin=0.05)
+    spread = np.array(budget.metadata["spread_j"])
+    assert np.all(spread > 0.0)
+    np.testing.assert_allclose(budget.upper[0] - 0.65, 0.05 + spread)
+    np.testing.assert_allclose(0.65 - budget.lower[0], 0.05 + spread)
+
+
+def test_runs_that_cannot_calibrate_are_refused_by_name() -> None:
+    plan = _plan()
+    run = _run(plan, 0)
+    with pytest.raises(CalibrationError, match="at least one"):
+        build_budget([], plan, initial_energy=0.65)
+    truncated = CalibrationRun(run.elapsed_ns[:500], run.drawn_power[:500])
+    with pytest.raises(CalibrationError, match="only a completed run"):
+        build_budget([truncated], plan, initial_energy=0.65)
+    bad = run.drawn_power.copy()
+    bad[3, 2] = np.nan
+    with pytest.raises(CalibrationError, match="not finite"):
+        build_budget([CalibrationRun(run.elapsed_ns, bad)], plan, initial_energy=0.65)
+    with pytest.raises(CalibrationError, match="empty tank"):
+        build_budget([run], plan, initial_energy=0.65, margin=0.7)
+    with pytest.raises(CalibrationError, match="margin"):
+        build_budget([run], plan, initial_energy=0.65, margin=float("nan"))
+
+
+def test_the_file_round_trips_and_refuses_another_plan_or_task(tmp_path: Path) -> None:
+    plan = _plan()
+    budget = build_budget([_run(plan, 0)], plan, initial_energy=0.65)
+    path = tmp_path / "budget.npz"
+    save_budget(budget, path)
+    back = load_budget(path, plan_hash=budget.plan_hash, task_hash="task-a")
+    for name in ("power", "lower", "upper", "initial_energy"):
+        np.testing.assert_array_equal(getattr(back, name), getattr(budget, name))
+    assert back.metadata == budget.metadata
+    other = plan_content_hash(_plan(task_hash="task-b"))
+    with pytest.raises(BudgetMismatchError, match="calibrated for plan"):
+        load_budget(path, plan_hash=other)
+    with pytest.raises(BudgetMismatchError, match="calibrated for task 'task-a'"):
+        load_budget(path, task_hash="task-b")
+
+
+def test_missing_truncated_and_foreign_files_are_named(tmp_path: Path) -> None:
+    with pytest.raises(BudgetFileError, match="no energy budget"):
+        load_budget(tmp_path / "none.npz")
+    plan = _plan()
+    path = tmp_path / "budget.npz"
+    save_budget(build_budget([_run(plan, 0)], plan, initial_energy=0.65), path)
+    truncated = tmp_path / "truncated.npz"
+    truncated.write_bytes(path.read_bytes()[:200])
+    with pytest.raises(BudgetFileError, match="not a readable energy budget"):
+        load_budget(truncated)
+    foreign = tmp_path / "foreign.npz"
+    np.savez(foreign, power=np.zeros(3))
+    with pytest.raises(BudgetFileError, match="lacks"):
+        load_budget(foreign)
