@@ -32,6 +32,7 @@ from pathlib import Path
 from typing import Any, Final, NamedTuple
 
 import numpy as np
+import numpy.typing as npt
 
 from tankguard.control.errors import ControlError
 from tankguard.control.plan import Plan
@@ -82,7 +83,7 @@ def plan_content_hash(plan: Plan) -> str:
 class CalibrationRun(NamedTuple):
     """One calibration run's ticks: task time [ns] from the first tick and drawn power [W]."""
 
-    elapsed_ns: Vector
+    elapsed_ns: npt.NDArray[np.int64]
     drawn_power: Vector
 
 
