@@ -12,6 +12,7 @@ from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from tankguard.control.reaction import GuardMode
 from tankguard.protocol.codec import decode, typename_of
@@ -29,7 +30,7 @@ _EVENTS = typename_of(SafetyEvent)
 class GuardTrace:
     """A run's tanks tick by tick (task time [ns], energies, bounds, drawn power) and events."""
 
-    task_time_ns: Vector
+    task_time_ns: npt.NDArray[np.int64]
     energy: Vector
     lower: Vector
     upper: Vector
