@@ -2,13 +2,17 @@
 
 from __future__ import annotations
 
+import json
+import os
 import signal
 import subprocess
 import sys
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from typing import TypeVar
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, TypeVar
 
 import pytest
 import zenoh
@@ -18,6 +22,39 @@ from tankguard.protocol.transport import Role, TransportConfig, free_loopback_en
 
 M = TypeVar("M")
 WAIT_S = 30.0  # generous: a service imports MuJoCo and builds its model before it listens
+_PLAN_TIMEOUT_S = 900.0
+
+
+@dataclass(frozen=True)
+class OptimisedPlan:
+    """The shipped task's plan, made once a session by `tankguard plan` into a fresh cache:
+    its printed figures, its progress lines, and where it was written."""
+
+    figures: dict[str, Any]
+    progress: str
+    path: Path
+
+
+@pytest.fixture(scope="session")
+def optimised_plan(tmp_path_factory: pytest.TempPathFactory) -> Iterator[OptimisedPlan]:
+    """Plans the peg-in-hole task (about a minute); the session's processes share its cache."""
+    cache = tmp_path_factory.mktemp("plan-cache")
+    before = os.environ.get("TANKGUARD_CACHE")
+    os.environ["TANKGUARD_CACHE"] = str(cache)
+    output = cache / "peg.npz"
+    result = subprocess.run(
+        tankguard_command("plan", "-o", str(output), "--json"),
+        capture_output=True,
+        text=True,
+        timeout=_PLAN_TIMEOUT_S,
+        check=False,
+    )
+    assert result.returncode == 0, result.stderr
+    yield OptimisedPlan(json.loads(result.stdout), result.stderr, output)
+    if before is None:
+        del os.environ["TANKGUARD_CACHE"]
+    else:
+        os.environ["TANKGUARD_CACHE"] = before
 
 
 @pytest.fixture

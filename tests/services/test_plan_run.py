@@ -3,9 +3,7 @@
 from __future__ import annotations
 
 import json
-import os
 import subprocess
-from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -20,51 +18,24 @@ from tankguard.services.controller import CONTROL_LAWS, ControllerConfig
 from tankguard.services.errors import ServiceConfigError
 from tankguard.services.task_run import TaskRunConfig, run_task
 
-from .conftest import tankguard_command
-
-_PLAN_TIMEOUT_S = 900
-
-
-@pytest.fixture(scope="module")
-def cache(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
-    """A plan cache of this module's own, for the processes it starts and for itself."""
-    directory = tmp_path_factory.mktemp("cache")
-    before = os.environ.get("TANKGUARD_CACHE")
-    os.environ["TANKGUARD_CACHE"] = str(directory)
-    yield directory
-    if before is None:
-        del os.environ["TANKGUARD_CACHE"]
-    else:
-        os.environ["TANKGUARD_CACHE"] = before
-
-
-@pytest.fixture(scope="module")
-def planned(cache: Path) -> tuple[dict[str, object], str, Path]:
-    output = cache / "peg.npz"
-    result = subprocess.run(
-        tankguard_command("plan", "-o", str(output), "--json"),
-        capture_output=True,
-        text=True,
-        timeout=_PLAN_TIMEOUT_S,
-        check=False,
-    )
-    assert result.returncode == 0, result.stderr
-    return json.loads(result.stdout), result.stderr, output
+from .conftest import OptimisedPlan, tankguard_command
 
 
 @pytest.fixture(scope="module")
 def plan_run(
-    planned: tuple[dict[str, object], str, Path], tmp_path_factory: pytest.TempPathFactory
+    optimised_plan: OptimisedPlan, tmp_path_factory: pytest.TempPathFactory
 ) -> tuple[TaskReport, Path]:
     output = tmp_path_factory.mktemp("run") / "plan.mcap"
     config = TaskRunConfig(controller="plan", output=output, endpoint=free_loopback_endpoint())
     return run_task(config), output
 
 
-def test_plan_reports_progress_and_a_converged_plan(
-    planned: tuple[dict[str, object], str, Path],
-) -> None:
-    figures, progress, output = planned
+def test_plan_reports_progress_and_a_converged_plan(optimised_plan: OptimisedPlan) -> None:
+    figures, progress, output = (
+        optimised_plan.figures,
+        optimised_plan.progress,
+        optimised_plan.path,
+    )
     assert figures["status"] in {"Solve_Succeeded", "Solved_To_Acceptable_Level"}
     assert figures["from_cache"] is False
     assert "iteration    0" in progress
@@ -77,7 +48,7 @@ def test_plan_reports_progress_and_a_converged_plan(
     assert plan.metadata["peak_stiffness"]["k_v"] > 20_000.0
 
 
-def test_a_second_plan_comes_from_the_cache(planned: tuple[dict[str, object], str, Path]) -> None:
+def test_a_second_plan_comes_from_the_cache(optimised_plan: OptimisedPlan) -> None:
     result = subprocess.run(
         tankguard_command("plan", "--json"),
         capture_output=True,
@@ -88,7 +59,7 @@ def test_a_second_plan_comes_from_the_cache(planned: tuple[dict[str, object], st
     assert result.returncode == 0, result.stderr
     figures = json.loads(result.stdout)
     assert figures["from_cache"] is True
-    assert figures["total_cost"] == planned[0]["total_cost"]
+    assert figures["total_cost"] == optimised_plan.figures["total_cost"]
 
 
 def test_the_plan_completes_the_task_on_the_sim(plan_run: tuple[TaskReport, Path]) -> None:
@@ -102,9 +73,9 @@ def test_the_plan_completes_the_task_on_the_sim(plan_run: tuple[TaskReport, Path
 
 
 def test_the_plan_law_refuses_another_tasks_plan(
-    planned: tuple[dict[str, object], str, Path], tmp_path: Path
+    optimised_plan: OptimisedPlan, tmp_path: Path
 ) -> None:
-    plan = load_plan(planned[2])
+    plan = load_plan(optimised_plan.path)
     foreign = Plan(
         task_hash="0" * 64,
         dt_s=plan.dt_s,

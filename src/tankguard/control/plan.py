@@ -19,8 +19,6 @@ Loading checks the version and, when asked, the task hash, and refuses a mismatc
 
 from __future__ import annotations
 
-import json
-import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Final, NamedTuple
@@ -28,6 +26,7 @@ from typing import Any, Final, NamedTuple
 import numpy as np
 
 from tankguard.control.errors import ControlError
+from tankguard.control.npz_file import load_npz, save_npz
 from tankguard.control.task import GripperAction
 from tankguard.protocol.robot import Vector
 
@@ -43,7 +42,6 @@ __all__ = [
 
 PLAN_FORMAT_VERSION: Final = 1
 _ARRAYS: Final = ("q", "dq", "tau_tb", "tau_gravity", "stiffness")
-_METADATA: Final = "metadata_json"
 
 
 class PlanFileError(ControlError):
@@ -155,40 +153,26 @@ class Plan:
 def save_plan(plan: Plan, path: Path) -> None:
     """Write the plan to path (.npz), atomically: a reader sees the old file or the new one."""
     metadata = {
-        "format_version": PLAN_FORMAT_VERSION,
         "task_hash": plan.task_hash,
         "dt_s": plan.dt_s,
         "gripper": [[t, action.to_mapping()] for t, action in plan.gripper],
         "facts": plan.metadata,
     }
-    arrays: dict[str, Any] = {name: getattr(plan, name) for name in _ARRAYS}
-    arrays[_METADATA] = np.array(json.dumps(metadata))
-    path.parent.mkdir(parents=True, exist_ok=True)
-    partial = path.with_name(path.name + ".partial")
-    with partial.open("wb") as stream:
-        np.savez_compressed(stream, **arrays)
-    partial.replace(path)
+    arrays = {name: getattr(plan, name) for name in _ARRAYS}
+    save_npz(path, arrays, metadata, PLAN_FORMAT_VERSION)
 
 
 def load_plan(path: Path, *, task_hash: str | None = None) -> Plan:
     """Read a plan; with task_hash, refuse one made for another task (PlanMismatchError)."""
-    try:
-        with np.load(path, allow_pickle=False) as archive:
-            missing = [name for name in (*_ARRAYS, _METADATA) if name not in archive.files]
-            if missing:
-                raise PlanFileError(f"{path} is not a tankguard plan: it lacks {missing}")
-            arrays = {name: np.array(archive[name], dtype=np.float64) for name in _ARRAYS}
-            metadata = json.loads(str(archive[_METADATA]))
-    except FileNotFoundError:
-        raise PlanFileError(f"no plan file at {path}") from None
-    except (OSError, ValueError, EOFError, zipfile.BadZipFile, json.JSONDecodeError) as exc:
-        raise PlanFileError(f"{path} is not a readable plan file ({exc})") from None
-    version = metadata.get("format_version")
-    if version != PLAN_FORMAT_VERSION:
-        raise PlanMismatchError(
-            f"{path} has plan format {version!r}; this tankguard reads format "
-            f"{PLAN_FORMAT_VERSION}: plan the task again"
-        )
+    arrays, metadata = load_npz(
+        path,
+        _ARRAYS,
+        kind="plan",
+        version=PLAN_FORMAT_VERSION,
+        unreadable=PlanFileError,
+        mismatch=PlanMismatchError,
+        remedy="plan the task again",
+    )
     if task_hash is not None and metadata.get("task_hash") != task_hash:
         raise PlanMismatchError(
             f"{path} was planned for task {metadata.get('task_hash')!r}, not for this task "

@@ -12,7 +12,11 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
+from tankguard.analysis.calibration import calibrate
+from tankguard.analysis.guard_report import GuardReport, guard_report
 from tankguard.analysis.task_report import TaskReport, task_report
+from tankguard.control.energy_budget import save_budget
+from tankguard.control.plan import load_plan
 from tankguard.control.task import default_task, load_task
 from tankguard.protocol.transport import DEFAULT_ENDPOINT
 from tankguard.services import launcher
@@ -21,19 +25,24 @@ from tankguard.services.controller import CONTROL_LAWS
 from tankguard.services.errors import LaunchError, ServiceConfigError
 from tankguard.services.planning import plan_task
 
-__all__ = ["TaskRunConfig", "run_task"]
+__all__ = ["TaskRunConfig", "run_guarded", "run_task"]
+
+_PLAN_LAWS = frozenset({"plan", "guarded", "monitor"})
 
 
 @dataclass(frozen=True)
 class TaskRunConfig:
-    """controller: a task law of CONTROL_LAWS (plan: the task's plan, made first if it is not
-    cached); task: the task file (None: the shipped one)."""
+    """controller: a task law of CONTROL_LAWS; task: the task file (None: the shipped one);
+    plan, budget: the plan and energy budget files of the plan laws (plan, guarded, monitor;
+    plan None: the task's plan, made first if it is not cached)."""
 
     controller: str = "baseline"
     task: Path | None = None
     output: Path = Path("recordings/task.mcap")
     seed: int = 0
     endpoint: str = DEFAULT_ENDPOINT
+    plan: Path | None = None
+    budget: Path | None = None
 
     def __post_init__(self) -> None:
         if self.controller not in CONTROL_LAWS or self.controller == "hold":
@@ -49,10 +58,12 @@ def run_task(config: TaskRunConfig) -> TaskReport:
         for key, value in dataclasses.asdict(task.environment).items()
     }
     controller: dict[str, object] = {"law": config.controller}
-    if config.task is not None:
-        controller["task"] = str(config.task.resolve())
-    if config.controller == "plan":
-        controller["plan"] = str(plan_task(task).path.resolve())  # planned once, then cached
+    if config.controller in _PLAN_LAWS and config.plan is None:
+        config = dataclasses.replace(config, plan=plan_task(task).path)  # planned once, cached
+    for name in ("task", "plan", "budget"):
+        path = getattr(config, name)
+        if path is not None:
+            controller[name] = str(path.resolve())
     with tempfile.TemporaryDirectory() as tmp:
         stack_toml = Path(tmp) / "stack.toml"
         stack_toml.write_text(
@@ -74,3 +85,23 @@ def run_task(config: TaskRunConfig) -> TaskReport:
         if launcher.main(stack) != 0:
             raise LaunchError("the task's stack did not run to its end (see above)")
     return task_report(config.output)
+
+
+def run_guarded(config: TaskRunConfig) -> tuple[TaskReport, GuardReport]:
+    """The thesis's workflow (Fig. 3) for one plan: without a budget, first a monitor-only
+    calibration run (beside the output: .calibration.mcap, its budget .budget.npz), then the
+    guarded run; the task's and the safety layer's figures of the guarded run."""
+    task = default_task() if config.task is None else load_task(config.task)
+    if config.plan is None:
+        config = dataclasses.replace(config, plan=plan_task(task).path)  # planned once, cached
+    assert config.plan is not None
+    budget = config.budget
+    if budget is None:
+        calibration = config.output.with_suffix(".calibration.mcap")
+        monitor = dataclasses.replace(config, controller="monitor", output=calibration)
+        run_task(monitor)
+        plan = load_plan(config.plan, task_hash=task.content_hash)
+        budget = config.output.with_suffix(".budget.npz")
+        save_budget(calibrate([calibration], plan, initial_energy=task.controller.e_tf), budget)
+    guarded = dataclasses.replace(config, controller="guarded", budget=budget)
+    return run_task(guarded), guard_report(config.output)

@@ -15,10 +15,9 @@ from typing import Final
 import numpy as np
 import pinocchio as pin
 
-from tankguard.control.planning.problem import PlanningProblem, StiffnessBounds
+from tankguard.control.planning.problem import PlanningProblem, StiffnessBounds, frame_on_grid
 from tankguard.control.task import ControllerParameters, Phase, PlanningParameters, Pose, Task
 from tankguard.control.timeline import PhaseTimeline
-from tankguard.control.virtual_frame import VirtualFrameTrajectory
 from tankguard.protocol.robot import Vector
 
 __all__ = ["LINK_LENGTH", "LINK_MASS", "double_pendulum_model", "double_pendulum_problem"]
@@ -59,10 +58,10 @@ def double_pendulum_problem(
     """The case study; planning parameters as given (default: PlanningParameters's)."""
     model = double_pendulum_model()
     q0 = np.array(_START)
-    targets = tuple(_tip(model, np.array(q)) for q in _TARGETS)
+    reached = tuple(_tip(model, np.array(q)) for q in _TARGETS)
     poses = tuple(
         Pose(f"pose{i}", tuple(T[:3, 3]), tuple(pin.Quaternion(T[:3, :3]).coeffs()[[3, 0, 1, 2]]))
-        for i, T in enumerate(targets)
+        for i, T in enumerate(reached)
     )
     phases = tuple(Phase(f"phase{i}", pose.name, _DURATION) for i, pose in enumerate(poses))
     planning = parameters if parameters is not None else PlanningParameters()
@@ -72,9 +71,8 @@ def double_pendulum_problem(
     task = Task("double_pendulum", poses, phases, controller=controller)
     dt = planning.dt
     timeline = PhaseTimeline(task)
-    frame = VirtualFrameTrajectory(timeline, [pose.transform() for pose in poses], _tip(model, q0))
-    n_steps = round(2 * _DURATION / dt)
-    samples = [frame.at(round(k * dt * 1e9)) for k in range(n_steps + 1)]
+    targets = tuple(pose.transform() for pose in poses)
+    frame = frame_on_grid(timeline, targets, _tip(model, q0), dt)
     return PlanningProblem(
         name=task.name,
         task_hash=task.content_hash,
@@ -83,18 +81,15 @@ def double_pendulum_problem(
         tcp_frame=TIP_FRAME,
         q0=q0,
         dt=dt,
-        frame_rotation=np.array([s.T_world_v[:3, :3] for s in samples]),
-        frame_position=np.array([s.T_world_v[:3, 3] for s in samples]),
-        frame_twist=np.array([s.twist for s in samples]),
-        posture=np.tile(q0, (n_steps + 1, 1)),
-        payload=np.zeros(n_steps + 1),
+        frame_rotation=frame.rotation,
+        frame_position=frame.position,
+        frame_twist=frame.twist,
+        posture=np.tile(q0, (len(frame.samples), 1)),
+        payload=np.zeros(len(frame.samples)),
         phase_end_steps=tuple(round(end * 1e-9 / dt) for end in timeline.ends_ns),
-        targets=tuple(pose.transform() for pose in poses),
+        targets=targets,
         parameters=controller,
-        bounds=StiffnessBounds(
-            (planning.rotational_k_min, controller.k_min, controller.k_min),
-            (planning.rotational_k_max, controller.k_max, controller.k_max),
-        ),
+        bounds=StiffnessBounds.of(controller),
         # m of eq. (16): both links' mass at the tip, their inertia about the first joint.
         damping_mass=(2 * LINK_MASS * (2 * LINK_LENGTH) ** 2, 2 * LINK_MASS),
         nullspace=(0.0, 0.0),

@@ -15,11 +15,15 @@ import numpy as np
 
 from tankguard.control.cartesian_impedance import peg_com_in_tcp, posture_reference
 from tankguard.control.payload import PayloadSchedule
-from tankguard.control.planning.problem import PlanningProblem, PlateContact, StiffnessBounds
+from tankguard.control.planning.problem import (
+    PlanningProblem,
+    PlateContact,
+    StiffnessBounds,
+    frame_on_grid,
+)
 from tankguard.control.robot_model import RobotModel
 from tankguard.control.task import GripperActionKind, Task, phase_joint_positions
 from tankguard.control.timeline import PhaseTimeline
-from tankguard.control.virtual_frame import VirtualFrameTrajectory
 from tankguard.protocol.robot import Q_START, TCP_FRAME, Vector
 
 __all__ = ["cartesian_inertia_bound", "problem_from_task"]
@@ -58,11 +62,9 @@ def problem_from_task(task: Task, model: RobotModel | None = None) -> PlanningPr
     timeline = PhaseTimeline(task)
     q0 = np.array(Q_START)
     targets = tuple(task.phase_pose(i).transform() for i in range(len(task.phases)))
-    frame = VirtualFrameTrajectory(timeline, targets, bare.t_world_tcp(q0))
+    frame = frame_on_grid(timeline, targets, bare.t_world_tcp(q0), dt)
     postures = phase_joint_positions(task, bare, q0)
     payload = PayloadSchedule(timeline, round(parameters.baseline.payload_ramp * 1e9))
-    n_steps = round(timeline.duration_ns * 1e-9 / dt)
-    samples = [frame.at(round(k * dt * 1e9)) for k in range(n_steps + 1)]
     gripper = tuple(
         (end * 1e-9, phase.gripper)
         for phase, end in zip(timeline.phases, timeline.ends_ns, strict=True)
@@ -77,18 +79,15 @@ def problem_from_task(task: Task, model: RobotModel | None = None) -> PlanningPr
         tcp_frame=TCP_FRAME,
         q0=q0,
         dt=dt,
-        frame_rotation=np.array([s.T_world_v[:3, :3] for s in samples]),
-        frame_position=np.array([s.T_world_v[:3, 3] for s in samples]),
-        frame_twist=np.array([s.twist for s in samples]),
-        posture=np.array([posture_reference(s, q0, postures) for s in samples]),
-        payload=np.array([payload.weight(round(k * dt * 1e9)) for k in range(n_steps + 1)]),
+        frame_rotation=frame.rotation,
+        frame_position=frame.position,
+        frame_twist=frame.twist,
+        posture=np.array([posture_reference(s, q0, postures) for s in frame.samples]),
+        payload=np.array([payload.weight(round(k * dt * 1e9)) for k in range(len(frame.samples))]),
         phase_end_steps=tuple(round(end * 1e-9 / dt) for end in timeline.ends_ns),
         targets=targets,
         parameters=parameters,
-        bounds=StiffnessBounds(
-            (parameters.planning.rotational_k_min, parameters.k_min, parameters.k_min),
-            (parameters.planning.rotational_k_max, parameters.k_max, parameters.k_max),
-        ),
+        bounds=StiffnessBounds.of(parameters),
         damping_mass=cartesian_inertia_bound(bare, [q0, *postures]),
         nullspace=(baseline.nullspace_stiffness, baseline.nullspace_damping),
         initial_stiffness=(

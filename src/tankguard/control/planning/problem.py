@@ -10,15 +10,18 @@ make a small one (control.planning.double_pendulum); control.planning.optimiser 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
 
 from tankguard.control.errors import ControlError
 from tankguard.control.task import ControllerParameters, GripperAction
+from tankguard.control.timeline import PhaseTimeline
+from tankguard.control.virtual_frame import VirtualFrameSample, VirtualFrameTrajectory
 from tankguard.protocol.robot import Vector
 
-__all__ = ["PlanningProblem", "PlateContact", "StiffnessBounds"]
+__all__ = ["FrameOnGrid", "PlanningProblem", "PlateContact", "StiffnessBounds", "frame_on_grid"]
 
 
 @dataclass(frozen=True)
@@ -47,6 +50,15 @@ class StiffnessBounds:
     def __post_init__(self) -> None:
         if not all(0.0 < lo < up for lo, up in zip(self.lower, self.upper, strict=True)):
             raise ControlError(f"expected 0 < k- < k+, got {self.lower} and {self.upper}")
+
+    @classmethod
+    def of(cls, parameters: ControllerParameters) -> StiffnessBounds:
+        """Table I's k-/k+ for k_p and k_v, [controller.planning]'s for k_o."""
+        planning = parameters.planning
+        return cls(
+            (planning.rotational_k_min, parameters.k_min, parameters.k_min),
+            (planning.rotational_k_max, parameters.k_max, parameters.k_max),
+        )
 
 
 @dataclass(frozen=True, eq=False)
@@ -125,3 +137,28 @@ class PlanningProblem:
                 self.payload[:, None],
             )
         )
+
+
+class FrameOnGrid(NamedTuple):
+    """The virtual frame at every step: its samples, and the problem's frame_* arrays."""
+
+    samples: list[VirtualFrameSample]
+    rotation: Vector
+    position: Vector
+    twist: Vector
+
+
+def frame_on_grid(
+    timeline: PhaseTimeline, targets: tuple[Vector, ...], T_world_start: Vector, dt: float
+) -> FrameOnGrid:
+    """The virtual frame (minimum-jerk from pose to pose, control.virtual_frame) at every step
+    of dt over the timeline."""
+    frame = VirtualFrameTrajectory(timeline, list(targets), T_world_start)
+    n_steps = round(timeline.duration_ns * 1e-9 / dt)
+    samples = [frame.at(round(k * dt * 1e9)) for k in range(n_steps + 1)]
+    return FrameOnGrid(
+        samples,
+        np.array([s.T_world_v[:3, :3] for s in samples]),
+        np.array([s.T_world_v[:3, 3] for s in samples]),
+        np.array([s.twist for s in samples]),
+    )
