@@ -25,14 +25,11 @@ from tankguard.protocol.codec import decode, typename_of
 from tankguard.protocol.messages import RobotState, SafetyEventKind, TorqueCommand
 from tankguard.recording import read_messages
 from tankguard.services.cli import main as tankguard_main
-from tankguard.services.in_process import Push, run_in_process
+from tankguard.services.demo_collision import COLLISION, NUDGE
+from tankguard.services.in_process import run_in_process
 from tankguard.sim_robot import SimConfig
 
 from .conftest import OptimisedPlan
-
-# Against the hand's motion at t = 2 s of the approach (it moves along ~(0.7, -0.7, -0.25)).
-_COLLISION = Push("panda_hand", (-10.4, 10.4, 3.5, 0.0, 0.0, 0.0), start_s=2.0, duration_s=0.3)
-_NUDGE = Push("panda_hand", (0.0, 5.0, 0.0, 0.0, 0.0, 0.0), start_s=5.0, duration_s=0.2)
 
 
 @pytest.fixture(scope="module")
@@ -99,7 +96,7 @@ def test_a_collision_is_detected_drained_then_compliant_and_a_small_push_moves_t
     output = tmp / "collision.mcap"
     law = GuardedController(plan, task, budget, model)
     config = SimConfig(seed=3, world=task.environment)
-    run_in_process(law, config, output, ticks=6000, pushes=(_COLLISION, _NUDGE))
+    run_in_process(law, config, output, ticks=6000, pushes=(COLLISION, NUDGE))
     trace = read_guard_trace(output)
     kinds = [e.kind for e in trace.events]
     assert kinds == [

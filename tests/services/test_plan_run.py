@@ -1,4 +1,5 @@
-"""The optimised plan end to end: `tankguard plan`, then the plan law over the services."""
+"""The optimised plan end to end: `tankguard plan`, then the plan and monitor laws over the
+services."""
 
 from __future__ import annotations
 
@@ -9,10 +10,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from tankguard.analysis.guard_report import read_guard_trace
 from tankguard.analysis.motion_figures import motion_figures
 from tankguard.analysis.task_report import TaskReport
 from tankguard.control.plan import Plan, PlanMismatchError, load_plan, save_plan
+from tankguard.control.reaction import GuardMode
 from tankguard.control.task import default_task
+from tankguard.protocol.messages import SafetyEventKind
 from tankguard.protocol.transport import free_loopback_endpoint
 from tankguard.services.controller import CONTROL_LAWS, ControllerConfig
 from tankguard.services.errors import ServiceConfigError
@@ -92,3 +96,24 @@ def test_the_plan_law_refuses_another_tasks_plan(
     with pytest.raises(ServiceConfigError, match="tankguard plan"):
         CONTROL_LAWS["plan"](ControllerConfig(law="plan", plan=tmp_path / "absent.npz"))
     assert np.all(np.isfinite(plan.tau_command))
+
+
+def test_a_monitor_run_over_the_services_records_every_tick_of_the_tanks(
+    optimised_plan: OptimisedPlan, tmp_path: Path
+) -> None:
+    """The monitor-only law over zenoh: the controller publishes a TankState every tick and
+    the transitions as SafetyEvents, the recorder keeps them all; nothing intervenes."""
+    output = tmp_path / "monitor.mcap"
+    config = TaskRunConfig(
+        controller="monitor", output=output, endpoint=free_loopback_endpoint(), seed=4
+    )
+    report = run_task(config)
+    trace = read_guard_trace(output)
+    assert report.task_completed
+    assert len(trace.task_time_ns) == 30_000
+    assert np.all(np.diff(trace.task_time_ns) > 0)
+    assert trace.events[0].kind == SafetyEventKind.STARTED
+    assert np.all(trace.mode == GuardMode.MONITORING)
+    # Without a budget nothing is injected: the tanks show what the run drew.
+    drawn = np.sum(trace.drawn_power[1:] * np.diff(trace.task_time_ns)[:, None] * 1e-9, axis=0)
+    np.testing.assert_allclose(trace.energy[-1], trace.energy[0] - drawn, atol=1e-3)

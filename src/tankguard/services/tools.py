@@ -18,6 +18,7 @@ from tankguard.control.plan import load_plan
 from tankguard.control.task import default_task, load_task
 from tankguard.recording import recover
 from tankguard.services import planning, task_run
+from tankguard.services.demo_collision import demo_collision
 
 __all__ = ["add_parsers"]
 
@@ -47,17 +48,34 @@ def _info(args: argparse.Namespace) -> int:
 
 
 def _demo(args: argparse.Namespace) -> int:
+    output: Path = args.output
     print(
-        "demo: the peg-in-hole task of the thesis (Fig. 7) with the fixed-stiffness baseline: "
-        "robot-server, controller and recorder as processes, lock-step over zenoh on loopback, "
-        "30 s of robot time",
+        "demo 1/3: the task-based optimisation of the thesis's peg-in-hole task (Fig. 7; "
+        "cached after the first run)",
         flush=True,
     )
-    report = task_run.run_task(task_run.TaskRunConfig(output=args.output))
-    print("\n".join(summarize(args.output).lines()))
-    print("task:")
-    _print_figures(report.as_dict(), as_json=False)
-    return 0 if report.task_completed else 2
+    task = default_task()
+    outcome = planning.plan_task(task)
+    _print_figures(plan_figures(outcome), as_json=False)
+    print(
+        "demo 2/3: the plan through the energy tanks over the services (robot-server, "
+        "controller, recorder; lock-step zenoh on loopback): a monitor-only calibration run, "
+        "its budget, then the guarded run",
+        flush=True,
+    )
+    config = task_run.TaskRunConfig(controller="guarded", output=output, plan=outcome.path)
+    report, guard = task_run.run_guarded(config)
+    print("\n".join(summarize(output).lines()))
+    _print_figures({**report.as_dict(), **guard.as_dict()}, as_json=False)
+    print(
+        "demo 3/3: an unplanned collision in one process (a sim-only push of 15 N against the "
+        "hand's motion 2 s into the task), then a 5 N nudge of the compliant arm",
+        flush=True,
+    )
+    collision = output.with_name(output.stem + ".collision.mcap")
+    figures = demo_collision(task, outcome.plan, output.with_suffix(".budget.npz"), collision)
+    _print_figures(figures, as_json=False)
+    return 0 if report.task_completed and figures["collision_detected"] else 2
 
 
 def _run(args: argparse.Namespace) -> int:
