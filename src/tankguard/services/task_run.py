@@ -89,16 +89,19 @@ def run_task(config: TaskRunConfig) -> TaskReport:
 
 def run_guarded(config: TaskRunConfig) -> tuple[TaskReport, GuardReport]:
     """The thesis's workflow (Fig. 3) for one plan: without a budget, first a monitor-only
-    calibration run (beside the output: .calibration.mcap, its budget .budget.npz), then the
+    calibration run (beside the output: .calibration.mcap, its budget .budget.npz) on the next
+    noise seed, so that the guarded run is not a replay of its own calibration, then the
     guarded run; the task's and the safety layer's figures of the guarded run."""
     task = default_task() if config.task is None else load_task(config.task)
     if config.plan is None:
         config = dataclasses.replace(config, plan=plan_task(task).path)  # planned once, cached
-    assert config.plan is not None
+    assert config.plan is not None  # for the type checker: set just above
     budget = config.budget
     if budget is None:
         calibration = config.output.with_suffix(".calibration.mcap")
-        monitor = dataclasses.replace(config, controller="monitor", output=calibration)
+        monitor = dataclasses.replace(
+            config, controller="monitor", output=calibration, seed=config.seed + 1
+        )
         run_task(monitor)
         plan = load_plan(config.plan, task_hash=task.content_hash)
         budget = config.output.with_suffix(".budget.npz")
