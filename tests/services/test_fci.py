@@ -138,7 +138,10 @@ def test_no_robot_at_the_address_is_named_at_once() -> None:
 def test_a_wrong_fci_setting_is_named(args: tuple[str, ...], expected: str) -> None:
     result = subprocess.run(
         tankguard_command("robot-server", *args),
-        capture_output=True, text=True, timeout=60, check=False,
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
     )
     assert result.returncode == 1
     assert expected in result.stderr
@@ -168,3 +171,44 @@ def test_the_hand_acts_while_the_robots_states_keep_coming(
     assert [read_answer(r).success for r in replies] == [True]
     # In-process, pylibfranka's blocking homing would stall the loop for its whole length.
     assert during >= 0.2 * action_ms
+
+
+def test_the_bridge_says_so_when_no_command_comes_in_time(
+    franky_sim: str, tmp_path: Path, endpoint: str
+) -> None:
+    """No controller: the robot's states keep coming, torque control never starts, and after
+    5 s of robot time the robot-server says why, once, instead of waiting in silence."""
+    settings = tmp_path / "fci.toml"
+    settings.write_text('[robot_server.fci]\nrealtime = "ignore"\n')
+    command = tankguard_command(
+        "robot-server",
+        "--robot",
+        "fci",
+        "--robot-ip",
+        franky_sim,
+        "--config",
+        str(settings),
+        "--listen",
+        endpoint,
+        "--await",
+        "",
+    )
+    process = subprocess.Popen(command, stderr=subprocess.PIPE, text=True)
+    assert process.stderr is not None
+    seen = ""
+    try:
+        deadline = time.monotonic() + 120
+        while "no command has answered" not in seen and time.monotonic() < deadline:
+            ready, _, _ = select.select([process.stderr], [], [], 1.0)
+            if ready:
+                seen += process.stderr.readline()
+    finally:
+        process.send_signal(signal.SIGTERM)
+        try:
+            process.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            process.kill()
+            process.wait()
+    assert "no command has answered a state within 300 us in 5 s" in seen
+    assert "command_deadline_us" in seen
+    assert "Traceback" not in seen

@@ -65,6 +65,7 @@ __all__ = [
 
 SERVICE = "robot-server"
 _TORQUE_COMMAND: Final = typename_of(TorqueCommand)
+_IDLE_NOTICE_TICKS: Final = 5000  # robot ticks (5 s) without a command on time: say so
 _GRIPPER_STATE_EVERY: Final = 10  # ticks: GripperState at 100 Hz
 # How often a clocked loop looks for its command: a fraction of its deadline, and a sleep,
 # not a spin, for the controller may share this CPU (see sleep_until).
@@ -422,6 +423,7 @@ class RobotServer:
         """
         fine_timer_slack()
         started = False
+        idle = 0
         try:
             while not self._done():
                 sent_ns = time.perf_counter_ns()
@@ -432,10 +434,26 @@ class RobotServer:
                     started = True
                     self.stats.ticks += 1
                     self.stats.on_time += command is not None
+                else:
+                    idle += 1
+                    if idle == _IDLE_NOTICE_TICKS:
+                        self._notice_idle(clock)
                 state = self._step(command)
         finally:
             with self._lock:
                 clock.finish()
+
+    @staticmethod
+    def _notice_idle(clock: RobotClock) -> None:
+        """Once: torque control has not started, and why that may be."""
+        print(
+            f"{SERVICE}: no command has answered a state within "
+            f"{clock.command_deadline_ns // 1000} us in {_IDLE_NOTICE_TICKS // 1000} s: torque "
+            "control waits for the first one on time (is the controller running? on a slow "
+            "machine raise [robot_server.fci] command_deadline_us, at most 900)",
+            file=sys.stderr,
+            flush=True,
+        )
 
     def close(self) -> None:
         """Report late commands of a real-time run; write the stats file, if asked for."""
