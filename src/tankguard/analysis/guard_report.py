@@ -14,16 +14,19 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from tankguard.analysis.run_data import RunData, read_run
 from tankguard.control.reaction import GuardMode
-from tankguard.protocol.codec import decode, typename_of
-from tankguard.protocol.messages import SafetyEvent, SafetyEventKind, TankState
+from tankguard.protocol.messages import SafetyEvent, SafetyEventKind
 from tankguard.protocol.robot import NUM_JOINTS, Vector
-from tankguard.recording import read_messages
 
-__all__ = ["GuardReport", "GuardTrace", "guard_report", "read_guard_trace"]
-
-_TANKS = typename_of(TankState)
-_EVENTS = typename_of(SafetyEvent)
+__all__ = [
+    "GuardReport",
+    "GuardTrace",
+    "guard_report",
+    "guard_trace",
+    "read_guard_trace",
+    "summarise_guard",
+]
 
 
 @dataclass(frozen=True, eq=False)
@@ -42,29 +45,21 @@ class GuardTrace:
 
 def read_guard_trace(path: str | os.PathLike[str]) -> GuardTrace:
     """The TankState and SafetyEvent messages of a recording (empty arrays if it has none)."""
-    rows: list[TankState] = []
-    events: list[SafetyEvent] = []
-    for message in read_messages(path):
-        if message.typename == _TANKS:
-            rows.append(decode(message.payload, TankState))
-        elif message.typename == _EVENTS:
-            events.append(decode(message.payload, SafetyEvent))
-    rows.sort(key=lambda row: row.seq)
+    return guard_trace(read_run(path))
 
-    def stack(name: str) -> Vector:
-        if not rows:
-            return np.zeros((0, NUM_JOINTS))
-        return np.array([getattr(row, name) for row in rows], dtype=np.float64)
 
+def guard_trace(run: RunData) -> GuardTrace:
+    """A read run's tanks and events (empty arrays if it has none)."""
+    tanks = run.tanks
     return GuardTrace(
-        task_time_ns=np.array([row.task_time for row in rows], dtype=np.int64),
-        energy=stack("energy"),
-        lower=stack("lower"),
-        upper=stack("upper"),
-        drawn_power=stack("drawn_power"),
-        kinetic_energy=np.array([row.kinetic_energy for row in rows]),
-        mode=np.array([row.mode for row in rows], dtype=np.int64),
-        events=sorted(events, key=lambda event: event.seq),
+        task_time_ns=tanks["task_time"].astype(np.int64),
+        energy=tanks["energy"].astype(np.float64),
+        lower=tanks["lower"].astype(np.float64),
+        upper=tanks["upper"].astype(np.float64),
+        drawn_power=tanks["drawn_power"].astype(np.float64),
+        kinetic_energy=tanks["kinetic_energy"].astype(np.float64),
+        mode=tanks["mode"].astype(np.int64),
+        events=list(run.events),
     )
 
 
@@ -104,7 +99,11 @@ def _first(events: list[SafetyEvent], kind: SafetyEventKind) -> SafetyEvent | No
 
 def guard_report(path: str | os.PathLike[str]) -> GuardReport:
     """Read a guarded (or monitor-only) run's recording and sum up its safety layer."""
-    trace = read_guard_trace(path)
+    return summarise_guard(read_guard_trace(path))
+
+
+def summarise_guard(trace: GuardTrace) -> GuardReport:
+    """Sum up a run's safety layer from its trace."""
     started = _first(trace.events, SafetyEventKind.STARTED)
     detected = _first(trace.events, SafetyEventKind.COLLISION_DETECTED)
     compliant = _first(trace.events, SafetyEventKind.COMPLIANT)

@@ -16,21 +16,22 @@ from typing import Any, Final
 
 import numpy as np
 
-from tankguard.protocol.codec import decode, typename_of
-from tankguard.protocol.messages import GripperState, RobotMode, RobotState, SimWorldTruth
+from tankguard.analysis.run_data import Records, RunData, read_run
+from tankguard.protocol.messages import ERROR_NAMES, RobotMode
 from tankguard.protocol.robot import DEFAULT_UPPER_FORCE_THRESHOLDS, DEFAULT_UPPER_TORQUE_THRESHOLDS
-from tankguard.recording import read_messages
 
-__all__ = ["COMPRESSION_TARGET_MM", "COMPRESSION_TOLERANCE_MM", "TaskReport", "task_report"]
+__all__ = [
+    "COMPRESSION_TARGET_MM",
+    "COMPRESSION_TOLERANCE_MM",
+    "TaskReport",
+    "judge_task",
+    "task_report",
+]
 
 COMPRESSION_TARGET_MM: Final = 10.0
 COMPRESSION_TOLERANCE_MM: Final = 1.0
 _GRASP_SETTLE_NS: Final = 200_000_000  # the fingers' force builds up after the grasp reports
 _FINAL_WINDOW_NS: Final = 100_000_000
-
-_STATE = typename_of(RobotState)
-_WORLD = typename_of(SimWorldTruth)
-_GRIPPER = typename_of(GripperState)
 
 
 @dataclass(frozen=True)
@@ -58,49 +59,40 @@ class TaskReport:
 
 def task_report(path: str | os.PathLike[str]) -> TaskReport:
     """Read a recording of a peg-in-hole run and judge it."""
-    first_time: int | None = None
-    last_time = 0
-    reflex = False
-    joint_contact = cartesian_contact = 0
-    collision = False
-    errors: set[str] = set()
-    tau_ext_max = np.zeros(7)
-    f_ext_max = np.zeros(6)
-    compressions: list[tuple[int, float]] = []
-    peg_in_tcp: list[tuple[int, np.ndarray]] = []
-    grasped_since: int | None = None
-    grasped_at_end = False
-    for message in read_messages(path):
-        if message.typename == _STATE:
-            state = decode(message.payload, RobotState)
-            first_time = state.time if first_time is None else first_time
-            last_time = state.time
-            reflex |= state.robot_mode == RobotMode.REFLEX
-            joint_contact += bool(state.joint_contact.any())
-            cartesian_contact += bool(state.cartesian_contact.any())
-            collision |= bool(state.joint_collision.any() or state.cartesian_collision.any())
-            errors.update(state.current_errors.active())
-            np.maximum(tau_ext_max, np.abs(state.tau_ext_hat_filtered), out=tau_ext_max)
-            np.maximum(f_ext_max, np.abs(state.o_f_ext_hat_k), out=f_ext_max)
-        elif message.typename == _WORLD:
-            truth = decode(message.payload, SimWorldTruth)
-            compressions.append((truth.time, truth.spring_compression))
-            peg_in_tcp.append((truth.time, np.array(truth.peg_in_tcp)))
-        elif message.typename == _GRIPPER:
-            gripper = decode(message.payload, GripperState)
-            if gripper.is_grasped and grasped_since is None:
-                grasped_since = gripper.time
-            elif not gripper.is_grasped:
-                grasped_since = None
-            grasped_at_end = gripper.is_grasped
-    end = last_time
-    final = [c for t, c in compressions if t >= end - _FINAL_WINDOW_NS]
-    compression_mm = float(np.mean(final)) * 1e3 if final else 0.0
+    return judge_task(read_run(path))
+
+
+def _grasped_since(gripper: Records) -> tuple[int | None, bool]:
+    """When the hand last started holding (None if it does not hold at the end), and whether
+    it holds at the end."""
+    grasped = gripper["is_grasped"].astype(bool)
+    if not len(grasped) or not grasped[-1]:
+        return None, False
+    released = np.flatnonzero(~grasped)
+    first_held = released[-1] + 1 if len(released) else 0
+    return int(gripper["time"][first_held]), True
+
+
+def judge_task(run: RunData) -> TaskReport:
+    """Judge a read run (see the module's docstring)."""
+    states = run.states
+    first_time, end = int(states["time"][0]), int(states["time"][-1])
+    reflex = bool(np.any(states["robot_mode"] == RobotMode.REFLEX))
+    collision = bool(
+        np.any(states["joint_collision"] != 0) or np.any(states["cartesian_collision"] != 0)
+    )
+    errors = {name for name in ERROR_NAMES if np.any(states[f"current_errors.{name}"])}
+    tau_ext_max = np.abs(states["tau_ext_hat_filtered"]).max(axis=0)
+    f_ext_max = np.abs(states["o_f_ext_hat_k"]).max(axis=0)
+    world_time = run.world["time"]
+    final = run.world["spring_compression"][world_time >= end - _FINAL_WINDOW_NS]
+    compression_mm = float(np.mean(final)) * 1e3 if len(final) else 0.0
+    grasped_since, grasped_at_end = _grasped_since(run.gripper)
     slip_mm = 0.0
     if grasped_since is not None:
-        held = [p for t, p in peg_in_tcp if t >= grasped_since + _GRASP_SETTLE_NS]
-        if held:
-            slip_mm = float(max(np.linalg.norm(p - held[0]) for p in held)) * 1e3
+        held = run.world["peg_in_tcp"][world_time >= grasped_since + _GRASP_SETTLE_NS]
+        if len(held):
+            slip_mm = float(np.linalg.norm(held - held[0], axis=1).max()) * 1e3
     completed = (
         grasped_at_end
         and not reflex
@@ -111,10 +103,12 @@ def task_report(path: str | os.PathLike[str]) -> TaskReport:
         spring_compression_mm=round(compression_mm, 3),
         peg_slip_mm=round(slip_mm, 3),
         peg_grasped_at_end=grasped_at_end,
-        duration_s=(end - (first_time or 0)) / 1e9,
+        duration_s=(end - first_time) / 1e9,
         reflex=reflex,
-        builtin_joint_contact_ticks=joint_contact,
-        builtin_cartesian_contact_ticks=cartesian_contact,
+        builtin_joint_contact_ticks=int(np.count_nonzero(states["joint_contact"].any(axis=1))),
+        builtin_cartesian_contact_ticks=int(
+            np.count_nonzero(states["cartesian_contact"].any(axis=1))
+        ),
         builtin_collision=collision,
         builtin_errors=sorted(errors),
         max_abs_tau_ext_nm=[round(float(x), 3) for x in tau_ext_max],

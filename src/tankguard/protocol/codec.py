@@ -11,6 +11,8 @@ from functools import cache
 from importlib import resources
 from typing import Final, TypeVar
 
+import numpy as np
+import numpy.typing as npt
 from rosbags.serde import SerdeError
 from rosbags.typesys import Stores, get_typestore
 from rosbags.typesys.msg import get_types_from_msg
@@ -24,8 +26,10 @@ __all__ = [
     "MESSAGE_CLASSES",
     "PACKAGE",
     "decode",
+    "decode_records",
     "encode",
     "message_definition",
+    "record_dtype",
     "schema_text",
     "typename_of",
 ]
@@ -142,3 +146,28 @@ def decode(payload: bytes | memoryview, cls: type[M]) -> M:
     if not isinstance(message, cls):
         raise DecodeError(f"payload decoded as {type(message).__name__}, expected {name}")
     return message
+
+
+def record_dtype(cls: type) -> np.dtype[np.void] | None:
+    """The numpy record of cls's payload (header included), or None if its layout is not fixed
+    (strings, sequences): fields by name, nested messages' by dotted path."""
+    fixed = _FIXED.get(cls)
+    return None if fixed is None else fixed.dtype
+
+
+def decode_records(rows: npt.NDArray[np.uint8], cls: type) -> npt.NDArray[np.void]:
+    """Payloads of cls, one a row of a (n, size) byte array, as n records (see record_dtype).
+
+    Raises DecodeError if cls has no fixed layout, the rows are not its size, or a row is not
+    little-endian CDR.
+    """
+    fixed = _FIXED.get(cls)
+    name = typename_of(cls)
+    if fixed is None:
+        raise DecodeError(f"{name} has no fixed layout: decode its payloads one by one")
+    if rows.ndim != 2 or rows.shape[1] != fixed.size:
+        raise DecodeError(f"rows of shape {rows.shape} are not {fixed.size}-byte {name} payloads")
+    if len(rows) and not (np.all(rows[:, 0] == 0) and np.all(rows[:, 1] == 1)):
+        raise DecodeError(f"a {name} payload is not little-endian CDR")
+    records: npt.NDArray[np.void] = np.ascontiguousarray(rows).view(fixed.dtype)[:, 0]
+    return records

@@ -41,6 +41,10 @@ class FixedCodec:
     """Encode and decode of one fixed-layout type, header included."""
 
     size: int  # payload bytes with the header, as rosbags serializes them
+    # The payload (header included) as one numpy record: a field per primitive, nested
+    # messages' fields by dotted path ('current_errors.joint_reflex'), so that many payloads
+    # of the type decode as one array (analysis reads columns, not 30,000 objects).
+    dtype: np.dtype[np.void]
     # None when a value does not fit the layout (wrong array shape or itemsize); the caller
     # then hands the message to rosbags, which raises its own error.
     encode: Callable[[object], bytes | None]
@@ -226,6 +230,33 @@ def _decoder(layout: _Layout) -> Callable[[bytes | memoryview], object]:
     )
 
 
+def _record_dtype(layout: _Layout) -> np.dtype[np.void]:
+    names: list[str] = []
+    formats: list[Any] = []
+    offsets: list[int] = []
+
+    def walk(node: _Struct, prefix: str) -> None:
+        for name, sub in node.fields:
+            if isinstance(sub, _Struct):
+                walk(sub, f"{prefix}{name}.")
+                continue
+            names.append(prefix + name)
+            # '?' is numpy's bool as it is struct's; counts make sub-arrays.
+            code = np.dtype("<" + sub.code)
+            formats.append(code if sub.count is None else (code, (sub.count,)))
+            offsets.append(len(HEADER) + sub.offset)
+
+    walk(layout.structs[0], "")
+    return np.dtype(
+        {
+            "names": names,
+            "formats": formats,
+            "offsets": offsets,
+            "itemsize": len(HEADER) + layout.size,
+        }
+    )
+
+
 def build_fixed_codec(typestore: Typestore, typename: str) -> FixedCodec | None:
     """The fast path of typename, or None if its layout is not fixed (or the host is big endian)."""
     if sys.byteorder != "little":
@@ -235,4 +266,6 @@ def build_fixed_codec(typestore: Typestore, typename: str) -> FixedCodec | None:
         layout.place(typename)
     except _UnsupportedError:
         return None
-    return FixedCodec(len(HEADER) + layout.size, _encoder(layout), _decoder(layout))
+    return FixedCodec(
+        len(HEADER) + layout.size, _record_dtype(layout), _encoder(layout), _decoder(layout)
+    )

@@ -6,6 +6,8 @@ __all__ = [
     "DamagedFileError",
     "EmptyFileError",
     "MessageRejectedError",
+    "MissingDataError",
+    "NotBagError",
     "NotMcapError",
     "OutputExistsError",
     "RecordingConfigError",
@@ -29,6 +31,15 @@ class EmptyFileError(NotMcapError):
 
 class DamagedFileError(RecordingError):
     """An MCAP file is truncated or corrupt where a reader needed it; ``recover`` can repair it."""
+
+
+class MissingDataError(RecordingError):
+    """A readable recording lacks what a reader needs; the message names the missing type and
+    what the file holds instead."""
+
+
+class NotBagError(RecordingError):
+    """A file or directory taken for a ROS bag cannot be read as one."""
 
 
 class UnknownTypeError(RecordingError):

@@ -20,12 +20,12 @@ from mcap.reader import make_reader
 from tankguard.recording.errors import DamagedFileError, EmptyFileError, NotMcapError
 from tankguard.recording.profile import MAGIC
 
-__all__ = ["RecordedMessage", "count_messages", "read_messages"]
+__all__ = ["MCAP_READ_ERRORS", "RecordedMessage", "count_messages", "open_checked", "read_messages"]
 
 # What mcap's reader raises on bytes it cannot make sense of: its own errors, CRC mismatches
 # and bad UTF-8 (ValueError), short fields (struct.error), unknown channel ids (KeyError),
 # lz4 (RuntimeError) and zstd failures.
-_MCAP_READ_ERRORS: Final = (
+MCAP_READ_ERRORS: Final = (
     McapError,
     ValueError,
     struct.error,
@@ -50,7 +50,7 @@ class RecordedMessage(NamedTuple):
     payload: bytes
 
 
-def _open_checked(path: Path) -> IO[bytes]:
+def open_checked(path: Path) -> IO[bytes]:
     """Open an MCAP file for reading, having checked both magics (so mcap's errors mean damage)."""
     stream = path.open("rb")
     try:
@@ -88,12 +88,12 @@ def read_messages(
     """
     source = Path(path)
     # Checked eagerly, so a wrong file fails at the call, not at the first next().
-    _open_checked(source).close()
+    open_checked(source).close()
     return _iterate(source, None if topics is None else list(topics))
 
 
 def _iterate(source: Path, topics: list[str] | None) -> Iterator[RecordedMessage]:
-    with _open_checked(source) as stream:
+    with open_checked(source) as stream:
         reader: Any = make_reader(stream, validate_crcs=True)
         try:
             for schema, channel, message in reader.iter_messages(
@@ -105,7 +105,7 @@ def _iterate(source: Path, topics: list[str] | None) -> Iterator[RecordedMessage
                     message.log_time,
                     message.data,
                 )
-        except _MCAP_READ_ERRORS as exc:
+        except MCAP_READ_ERRORS as exc:
             raise DamagedFileError(f"{source} is damaged: {exc}; recover() it") from exc
 
 
@@ -116,7 +116,7 @@ def count_messages(path: str | os.PathLike[str]) -> dict[str, int]:
     """
     source = Path(path)
     counts: dict[str, int] = {}
-    with _open_checked(source) as stream:
+    with open_checked(source) as stream:
         reader: Any = make_reader(stream, validate_crcs=True)
         try:
             summary = reader.get_summary()
@@ -126,7 +126,7 @@ def count_messages(path: str | os.PathLike[str]) -> dict[str, int]:
                 for channel_id, n in summary.statistics.channel_message_counts.items():
                     counts[summary.channels[channel_id].topic] += n
                 return counts
-        except _MCAP_READ_ERRORS as exc:
+        except MCAP_READ_ERRORS as exc:
             raise DamagedFileError(f"{source} is damaged: {exc}; recover() it") from exc
     # No statistics (another writer's file): count by reading.
     for message in read_messages(source):

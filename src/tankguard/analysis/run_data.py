@@ -1,0 +1,89 @@
+"""A recorded run as arrays, read once: what every offline figure of a run is computed from.
+
+The robot's states (RobotState records: fields as in RobotState.msg, nested Errors flags by
+dotted path, e.g. ``current_errors.joint_reflex``), the commands, the tanks and safety events of
+a guarded or monitor-only run, the sim's world truth and the hand's state, each in log-time
+order. A run without RobotStates has nothing to analyse: MissingDataError names what the file
+holds instead.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import numpy.typing as npt
+
+from tankguard.protocol.codec import decode, typename_of
+from tankguard.protocol.messages import (
+    GripperState,
+    RobotState,
+    SafetyEvent,
+    SimWorldTruth,
+    TankState,
+    TorqueCommand,
+)
+from tankguard.recording import MissingDataError
+from tankguard.recording.columns import read_tables
+
+__all__ = ["Records", "RunData", "read_run"]
+
+Records = npt.NDArray[np.void]
+
+_TYPES = (RobotState, TorqueCommand, TankState, SafetyEvent, SimWorldTruth, GripperState)
+
+
+@dataclass(frozen=True, eq=False)
+class RunData:
+    """One run's messages by type; records of a type the run lacks are empty.
+
+    tanks are in tick (seq) order, events in the order they happened.
+    """
+
+    path: Path
+    states: Records
+    commands: Records
+    tanks: Records
+    events: list[SafetyEvent]
+    world: Records
+    gripper: Records
+
+    @property
+    def has_guard(self) -> bool:
+        """Did a guarded or monitor-only law run (its TankStates were recorded)?"""
+        return len(self.tanks) > 0
+
+    def task_time_s(self) -> npt.NDArray[np.float64]:
+        """Each state's task time [s]: from its first state, as the task laws count it."""
+        times = self.states["time"]
+        elapsed: npt.NDArray[np.float64] = (times - times[0]) * 1e-9
+        return elapsed
+
+
+def read_run(path: str | os.PathLike[str]) -> RunData:
+    """Read the run at path once (see recording.columns); MissingDataError without states."""
+    recording = read_tables(path, _TYPES)
+    tables = recording.tables
+    if not len(tables[RobotState]):
+        raise MissingDataError(
+            f"no {typename_of(RobotState)} in {path}: it holds {recording.holds() or 'no messages'}"
+        )
+
+    def records(cls: type) -> Records:
+        table = tables[cls].records
+        assert table is not None  # these types have fixed layouts
+        return table
+
+    tanks = records(TankState)
+    events = [decode(payload, SafetyEvent) for payload in tables[SafetyEvent].payloads]
+    return RunData(
+        path=Path(path),
+        states=records(RobotState),
+        commands=records(TorqueCommand),
+        tanks=tanks[np.argsort(tanks["seq"], kind="stable")],
+        events=sorted(events, key=lambda event: event.seq),
+        world=records(SimWorldTruth),
+        gripper=records(GripperState),
+    )
