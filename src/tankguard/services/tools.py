@@ -1,4 +1,4 @@
-"""The tool subcommands: recover, info, plan, calibrate, run, demo and bench."""
+"""The tool subcommands: recover, info, report, plan, calibrate, run, demo and bench."""
 
 from __future__ import annotations
 
@@ -10,11 +10,13 @@ from typing import Any
 
 from tankguard.analysis.calibration import calibrate
 from tankguard.analysis.guard_report import guard_report
+from tankguard.analysis.report import write_report
 from tankguard.analysis.summary import summarize
 from tankguard.bench import controller, loop, recorder
 from tankguard.bench import plan as plan_bench
+from tankguard.bench import report as report_bench
 from tankguard.control.energy_budget import DEFAULT_MARGIN_J, save_budget
-from tankguard.control.plan import load_plan
+from tankguard.control.plan import Plan, load_plan
 from tankguard.control.task import default_task, load_task
 from tankguard.recording import recover
 from tankguard.services import planning, task_run
@@ -43,6 +45,26 @@ def _recover(args: argparse.Namespace) -> int:
 
 def _info(args: argparse.Namespace) -> int:
     print("\n".join(summarize(args.file).lines()))
+    return 0
+
+
+def _cached_plans(args: argparse.Namespace) -> list[Plan]:
+    """The task's cached plan, if there is one: where a guarded run's plan is looked for."""
+    if args.task is None:
+        task = default_task(check_reachable=False)
+    else:
+        task = load_task(args.task, check_reachable=False)
+    cached = planning.cached_plan_path(task)
+    return [load_plan(cached)] if cached.is_file() else []
+
+
+def _report(args: argparse.Namespace) -> int:
+    plan = None if args.plan is None else load_plan(args.plan)
+    candidates = [] if plan is not None else _cached_plans(args)
+    report = write_report(args.file, args.output, plan=plan, candidates=candidates)
+    for note in report.notes:
+        print(f"report: {note}")
+    print(f"report: wrote {report.index} ({len(report.figures)} figures)")
     return 0
 
 
@@ -123,6 +145,7 @@ def _bench(args: argparse.Namespace) -> int:
         "recorder": recorder.run,
         "controller": controller.run,
         "plan": lambda: plan_bench.run(with_runs=not args.solve_only),
+        "report": report_bench.run,
     }
     figures: dict[str, Any] = benches[args.which]()
     _print_figures(figures, args.json)
@@ -139,6 +162,13 @@ def add_parsers(sub: Any) -> None:
     p = sub.add_parser("info", help="what a recording holds")
     p.add_argument("file", type=Path)
     p.set_defaults(run=_info)
+
+    p = sub.add_parser("report", help="a run's figures (thesis Figs. 9-13) and an HTML page")
+    p.add_argument("file", type=Path, help="a recording (MCAP)")
+    p.add_argument("--output", "-o", type=Path, required=True, help="the report's directory")
+    p.add_argument("--plan", type=Path, help="the plan the run played (default: the cached one)")
+    p.add_argument("--task", type=Path, help="task file whose cached plan to use")
+    p.set_defaults(run=_report)
 
     p = sub.add_parser("demo", help="the peg-in-hole task end to end, then what was recorded")
     p.add_argument("--output", "-o", type=Path, default=DEMO_RECORDING)
@@ -172,7 +202,7 @@ def add_parsers(sub: Any) -> None:
     p.set_defaults(run=_calibrate)
 
     p = sub.add_parser("bench", help="benchmarks that print their figures")
-    p.add_argument("which", choices=["loop", "recorder", "controller", "plan"])
+    p.add_argument("which", choices=["loop", "recorder", "controller", "plan", "report"])
     p.add_argument("--solve-only", action="store_true", help="plan: no task runs")
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
     p.add_argument("--realtime-seconds", type=float, default=60.0, help="loop: real-time run")

@@ -1,0 +1,170 @@
+"""`tankguard bench report`: seconds to write the report of a 30 s guarded run (goal: <= 5 s).
+
+The run is made up, not simulated (a real one needs a plan, a calibration and ~40 s of
+simulation): 30,000 ticks of what a guarded run records, per tick a RobotState, a TorqueCommand,
+a TankState and the sim's world truth, the hand's state at 100 Hz, and a collision detected at
+20 s (drain, compliant), with a plan the run names. Every figure of the report is drawn. Medians
+of three: in process (read, figures, page), and the whole `tankguard report` command.
+"""
+
+from __future__ import annotations
+
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Final
+
+import numpy as np
+
+from tankguard.analysis.report import write_report
+from tankguard.control.energy_budget import plan_content_hash
+from tankguard.control.plan import Plan, save_plan
+from tankguard.control.reaction import GuardMode
+from tankguard.protocol.codec import encode, typename_of
+from tankguard.protocol.keys import RobotKeys
+from tankguard.protocol.messages import (
+    GripperState,
+    RobotState,
+    SafetyEvent,
+    SafetyEventKind,
+    SimWorldTruth,
+    TankState,
+    TorqueCommand,
+)
+from tankguard.protocol.robot import NUM_JOINTS
+from tankguard.recording import McapWriter
+
+__all__ = ["TICKS", "run", "write_guarded_run"]
+
+TICKS: Final = 30_000
+_TICK_NS: Final = 1_000_000
+_DETECTED_TICK: Final = 20_000
+
+
+def _plan() -> Plan:
+    t = np.arange(3001)[:, None] * 0.01
+    phase = np.arange(NUM_JOINTS)[None, :]
+    q = 0.3 * np.sin(0.2 * t + phase)
+    return Plan(
+        task_hash="bench",
+        dt_s=0.01,
+        q=q,
+        dq=0.06 * np.cos(0.2 * t + phase),
+        tau_tb=2.0 * np.sin(0.5 * t + phase),
+        tau_gravity=np.zeros_like(q),
+        stiffness=np.ones((len(t), 3)),
+    )
+
+
+def write_guarded_run(path: Path, plan: Plan, ticks: int = TICKS) -> None:
+    """A made-up guarded run of plan: ticks of every message a real one records."""
+    keys = RobotKeys("panda")
+    rng = np.random.default_rng(0)
+    plan_hash = plan_content_hash(plan)
+    mode = GuardMode.COUPLED
+    with McapWriter(path) as writer:
+
+        def put(key: str, message: object, time_ns: int) -> None:
+            writer.write(key, typename_of(type(message)), encode(message), time_ns)
+
+        for seq in range(ticks):
+            now = seq * _TICK_NS
+            s = seq * 1e-3
+            q = plan.sample(s).q + 1e-3 * rng.standard_normal(NUM_JOINTS)
+            state = RobotState(seq=seq, time=now, q=q, dq=rng.standard_normal(NUM_JOINTS))
+            state.o_t_ee[12:15] = (0.3 + 0.1 * np.sin(s), 0.1 * np.cos(s), 0.4)
+            put(keys.state, state, now)
+            put(keys.command, TorqueCommand(seq, rng.standard_normal(NUM_JOINTS)), now)
+            kinds = []
+            if seq == 0:
+                kinds.append(SafetyEventKind.STARTED)
+            if seq == _DETECTED_TICK:
+                mode = GuardMode.DRAINING
+                kinds += [SafetyEventKind.COLLISION_DETECTED, SafetyEventKind.DRAIN_STARTED]
+            if seq == _DETECTED_TICK + 300:
+                mode = GuardMode.COMPLIANT
+                kinds.append(SafetyEventKind.COMPLIANT)
+            energy = 0.65 + 0.05 * np.sin(s + np.arange(NUM_JOINTS))
+            band = np.full(NUM_JOINTS, 0.1)
+            put(
+                keys.tank_state,
+                TankState(
+                    seq,
+                    now,
+                    now,
+                    int(mode),
+                    mode is GuardMode.COUPLED,
+                    energy,
+                    energy - band,
+                    energy + band,
+                    np.zeros(NUM_JOINTS),
+                    np.zeros(NUM_JOINTS),
+                    0.1,
+                ),
+                now,
+            )
+            for kind in kinds:
+                event = SafetyEvent(
+                    seq,
+                    now,
+                    now,
+                    int(kind),
+                    int(mode),
+                    np.zeros(NUM_JOINTS, dtype=bool),
+                    energy,
+                    0.1,
+                    plan_hash,
+                    plan.task_hash,
+                )
+                put(keys.safety_events, event, now)
+            if seq % 10 == 0:
+                put(keys.gripper_state, GripperState(now, 0.04, 0.08, seq > 5000), now)
+            world = SimWorldTruth(
+                seq, now, 0.01, np.zeros(3), np.array([1.0, 0, 0, 0]), np.zeros(3)
+            )
+            put(keys.sim_world_truth, world, now)
+
+
+def run(repeats: int = 3) -> dict[str, float]:
+    """Seconds to report on a 30 s run: in process and as the command."""
+    plan = _plan()
+    with tempfile.TemporaryDirectory() as tmp:
+        root = Path(tmp)
+        recording, plan_file = root / "run.mcap", root / "plan.npz"
+        write_guarded_run(recording, plan)
+        save_plan(plan, plan_file)
+        in_process, command = [], []
+        figures = 0
+        for attempt in range(repeats):
+            start = time.perf_counter()
+            report = write_report(recording, root / f"report-{attempt}", plan=plan)
+            in_process.append(time.perf_counter() - start)
+            figures = len(report.figures)
+            start = time.perf_counter()
+            subprocess.run(
+                [
+                    sys.executable,
+                    "-m",
+                    "tankguard.services.cli",
+                    "report",
+                    str(recording),
+                    "--plan",
+                    str(plan_file),
+                    "-o",
+                    str(root / f"cli-{attempt}"),
+                ],
+                check=True,
+                capture_output=True,
+            )
+            command.append(time.perf_counter() - start)
+        size_mb = recording.stat().st_size / 1e6
+    return {
+        "ticks": float(TICKS),
+        "recording_mb": round(size_mb, 1),
+        "figures": float(figures),
+        "report_s": round(statistics.median(in_process), 2),
+        "command_s": round(statistics.median(command), 2),
+    }
