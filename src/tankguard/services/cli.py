@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from tankguard.protocol.transport import Role, TransportConfig
-from tankguard.services import controller, launcher, recorder, robot_server, tools
+from tankguard.services import controller, launcher, recorder, replay, robot_server, tools
 from tankguard.services.config_file import load_table, reject_unknown
 from tankguard.services.fci_config import FciConfig
 from tankguard.services.runtime import EXPECTED_ERRORS, report_error
@@ -138,6 +138,19 @@ def _recorder(args: argparse.Namespace) -> int:
     return recorder.main(config)
 
 
+def _replay(args: argparse.Namespace) -> int:
+    rate = 0.0 if args.as_fast_as_possible else args.rate
+    config = replay.ReplayConfig(
+        recording=args.file,
+        robot_name=args.robot_name or "panda",
+        rate=rate,
+        await_services=tuple(args.await_.split(",")) if args.await_ else (),
+        # Alone it is the hub the services connect to; told where a hub is, it joins it.
+        transport=_transport(args, Role.CLIENT if args.connect else Role.HUB),
+    )
+    return replay.main(config)
+
+
 def _up(args: argparse.Namespace) -> int:
     config = launcher.StackConfig(
         robot=args.robot,
@@ -183,6 +196,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--output", "-o", type=Path)
     p.add_argument("--overwrite", action="store_true", help="replace an existing file")
     p.set_defaults(run=_recorder)
+
+    p = sub.add_parser("replay", help="publish a recording back onto zenoh with its timing")
+    p.add_argument("file", type=Path, help="a recording (MCAP)")
+    _add_common(p)
+    p.add_argument("--rate", type=float, default=1.0, help="speed-up (1: real time, 0: no wait)")
+    p.add_argument("--as-fast-as-possible", action="store_true", help="no waiting (as --rate 0)")
+    p.add_argument("--await", dest="await_", help="services to wait for, comma-separated")
+    p.set_defaults(run=_replay)
 
     p = sub.add_parser("up", help="robot-server, controller and recorder as processes")
     p.add_argument("--config", type=Path, help="tankguard TOML file handed to every service")
