@@ -41,10 +41,11 @@ Array = npt.NDArray[np.float64]
 
 def decimate(t: Array, y: Array, max_points: int = MAX_POINTS) -> tuple[Array, Array]:
     """t, y (n,) or (n, m) reduced to about max_points rows: each bucket's min and max rows
-    per column, in time order (the envelope is kept)."""
+    per column, in time order (the envelope is kept). For a 2-D y the times are 2-D too (each
+    column keeps its own samples)."""
     n = len(t)
     if n <= max_points:
-        return t, y
+        return (t, y) if y.ndim == 1 else (np.repeat(t[:, None], y.shape[1], axis=1), y)
     width = -(-2 * n // max_points)  # two points a bucket
     buckets = n // width
     head = y[: buckets * width].reshape(buckets, width, *y.shape[1:])

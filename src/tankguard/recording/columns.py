@@ -8,8 +8,8 @@ and viewed as numpy records (protocol.codec.record_dtype). Types with strings or
 (SafetyEvent) come back as payload bytes, to be decoded one by one.
 
 A file without a chunk index (another writer's, or an unchunked one) is read through
-read_messages instead: slower, same result. Messages are in log-time order, file order on ties,
-as read_messages gives them.
+read_messages instead: slower, same result; a franka_ros bag through recording.franka_bag.
+Messages are in log-time order, file order on ties, as read_messages gives them.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ from __future__ import annotations
 import os
 import struct
 import zlib
-from collections.abc import Collection
+from collections.abc import Collection, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Final
@@ -31,7 +31,13 @@ from mcap.reader import make_reader
 from tankguard.protocol.codec import decode_records, record_dtype, typename_of
 from tankguard.protocol.errors import DecodeError
 from tankguard.recording.errors import DamagedFileError
-from tankguard.recording.reader import MCAP_READ_ERRORS, open_checked, read_messages
+from tankguard.recording.franka_bag import is_bag, read_franka_states
+from tankguard.recording.reader import (
+    MCAP_READ_ERRORS,
+    RecordedMessage,
+    open_checked,
+    read_messages,
+)
 
 __all__ = ["Recording", "TypeTable", "read_tables"]
 
@@ -167,13 +173,16 @@ def read_tables(path: str | os.PathLike[str], types: Collection[type]) -> Record
     """
     source = Path(path)
     wanted = {typename_of(cls): _Gather(cls) for cls in types}
+    counts: dict[str, int] = {}
+    if is_bag(source):  # a franka_ros bag: its states, one by one
+        _gather(source, read_franka_states(source), wanted, counts)
+        return Recording(source, {g.cls: g.table() for g in wanted.values()}, counts)
     with open_checked(source) as stream:
         try:
             summary = make_reader(stream, validate_crcs=True).get_summary()
         except MCAP_READ_ERRORS as exc:
             raise DamagedFileError(f"{source} is damaged: {exc}; recover() it") from exc
         indexed = summary is not None and bool(summary.chunk_indexes)
-        counts: dict[str, int] = {}
         if summary is not None and indexed:
             schemas = {sid: s.name for sid, s in summary.schemas.items()}
             typename = {cid: schemas.get(c.schema_id, "") for cid, c in summary.channels.items()}
@@ -188,13 +197,18 @@ def read_tables(path: str | os.PathLike[str], types: Collection[type]) -> Record
             except (*MCAP_READ_ERRORS, DecodeError) as exc:
                 raise DamagedFileError(f"{source} is damaged: {exc}; recover() it") from exc
     if not indexed:
-        _read_unindexed(source, wanted, counts)
+        _gather(source, read_messages(source), wanted, counts)
     return Recording(source, {g.cls: g.table() for g in wanted.values()}, counts)
 
 
-def _read_unindexed(source: Path, wanted: dict[str, _Gather], counts: dict[str, int]) -> None:
-    """The slow path: every message through mcap's reader, gathered as the chunks would be."""
-    for message in read_messages(source):
+def _gather(
+    source: Path,
+    messages: Iterator[RecordedMessage],
+    wanted: dict[str, _Gather],
+    counts: dict[str, int],
+) -> None:
+    """The slow path: message by message, gathered as the chunks would be."""
+    for message in messages:
         counts[message.typename] = counts.get(message.typename, 0) + 1
         gather = wanted.get(message.typename)
         if gather is not None:
