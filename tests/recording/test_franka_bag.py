@@ -137,3 +137,14 @@ def test_a_bag_without_franka_states_is_named(tmp_path: Path) -> None:
         MissingDataError, match=r"no franka_msgs/msg/FrankaState in .*std_msgs/msg/String"
     ):
         list(read_recording(path))
+
+
+def test_a_damaged_bag_is_one_named_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = tmp_path / "broken.bag"
+    path.write_bytes(_ros1_bag(tmp_path / "whole.bag").read_bytes()[:100])
+    assert tankguard_main(["report", str(path), "-o", str(tmp_path / "out")]) == 1
+    err = capsys.readouterr().err
+    assert "NotBagError" in err
+    assert "Traceback" not in err

@@ -61,6 +61,9 @@ class RecordingSummary:
                     f"  {name}: seq {seqs.first}..{seqs.last}, {seqs.count} messages, "
                     f"{seqs.gaps} gaps"
                 )
+        if not self.states.count:
+            out.append(f"  no {_STATE}: not a robot's run, no robot figures")
+            return out
         out.append(f"  robot time: {self.robot_time_s:.3f} s")
         out.append(f"  TCP, farthest from its first position: {self.tcp_max_drift_m * 1e3:.3f} mm")
         out.append("  robot modes: " + ", ".join(f"{m} x{n}" for m, n in self.modes.items()))

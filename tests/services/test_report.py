@@ -1,0 +1,95 @@
+"""`tankguard report` on a real recorded run, and named errors (never a traceback) on bad input."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tankguard.analysis.run_figures import decimate
+from tankguard.services.cli import main as tankguard_main
+
+from .recorded_run import record_baseline_run
+
+
+@pytest.fixture(scope="module")
+def recording(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return record_baseline_run(tmp_path_factory.mktemp("report") / "run.mcap")
+
+
+def test_report_of_a_baseline_run_has_its_figures_and_notes(
+    recording: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "report"
+    assert tankguard_main(["report", str(recording), "-o", str(out)]) == 0
+    assert {p.name for p in out.glob("*.png")} == {"torques.png", "joints.png", "tcp.png"}
+    page = (out / "index.html").read_text()
+    for name in ("torques.png", "joints.png", "tcp.png", "task_completed", "no TankState"):
+        assert name in page
+    assert "no tank figure" in capsys.readouterr().out
+
+
+def _truncated(recording: Path, tmp_path: Path) -> Path:
+    path = tmp_path / "truncated.mcap"
+    path.write_bytes(recording.read_bytes()[: recording.stat().st_size // 2])
+    return path
+
+
+def _foreign(tmp_path: Path) -> Path:
+    from mcap.writer import Writer  # noqa: PLC0415 - only this case writes a foreign file
+
+    path = tmp_path / "foreign.mcap"
+    with path.open("wb") as stream:
+        writer = Writer(stream)
+        writer.start(profile="ros2")
+        schema = writer.register_schema("std_msgs/msg/String", "ros2msg", b"string data")
+        channel = writer.register_channel("/chatter", "cdr", schema)
+        writer.add_message(
+            channel, log_time=0, data=b"\x00\x01\x00\x00\x03\x00\x00\x00hi\x00", publish_time=0
+        )
+        writer.finish()
+    return path
+
+
+@pytest.mark.parametrize(
+    ("make", "named"),
+    [
+        (_truncated, "DamagedFileError"),
+        (lambda _, tmp: _foreign(tmp), "MissingDataError: no tankguard_msgs/msg/RobotState in"),
+        (lambda _, tmp: (tmp / "empty.mcap").touch() or tmp / "empty.mcap", "EmptyFileError"),
+        (lambda _, tmp: tmp / "absent.mcap", "FileNotFoundError"),
+    ],
+)
+@pytest.mark.parametrize("command", ["report", "info"])
+def test_bad_input_is_one_named_line(
+    recording: Path,
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    make: object,
+    named: str,
+    command: str,
+) -> None:
+    path = make(recording, tmp_path)  # type: ignore[operator]
+    if command == "info" and path.name == "foreign.mcap":
+        # info lists what a foreign file holds, and says what it lacks.
+        assert tankguard_main([command, str(path)]) == 0
+        assert "no tankguard_msgs/msg/RobotState" in capsys.readouterr().out
+        return
+    args = [command, str(path)] + (["-o", str(tmp_path / "out")] if command == "report" else [])
+    assert tankguard_main(args) == 1
+    err = capsys.readouterr().err
+    assert named in err
+    assert "Traceback" not in err
+    assert len(err.strip().splitlines()) == 1
+
+
+def test_decimation_keeps_every_peak() -> None:
+    t = np.arange(30_000) * 1e-3
+    y = np.sin(t)[:, None] * np.ones(7)
+    y[12_345, 3] = 9.0  # one tick's spike survives
+    td, yd = decimate(t, y)
+    assert len(yd) <= 2100
+    assert yd[:, 3].max() == 9.0
+    assert td[np.argmax(yd[:, 3]), 3] == t[12_345]
+    assert np.all(np.diff(td, axis=0) >= 0)
