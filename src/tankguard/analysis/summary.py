@@ -9,7 +9,7 @@ import numpy as np
 
 from tankguard.protocol.codec import decode, typename_of
 from tankguard.protocol.messages import CommandError, RobotMode, RobotState, TorqueCommand
-from tankguard.recording import read_messages
+from tankguard.recording.franka_bag import read_recording
 
 __all__ = ["RecordingSummary", "SeqRange", "summarize"]
 
@@ -61,6 +61,9 @@ class RecordingSummary:
                     f"  {name}: seq {seqs.first}..{seqs.last}, {seqs.count} messages, "
                     f"{seqs.gaps} gaps"
                 )
+        if not self.states.count:
+            out.append(f"  no {_STATE}: not a robot's run, no robot figures")
+            return out
         out.append(f"  robot time: {self.robot_time_s:.3f} s")
         out.append(f"  TCP, farthest from its first position: {self.tcp_max_drift_m * 1e3:.3f} mm")
         out.append("  robot modes: " + ", ".join(f"{m} x{n}" for m, n in self.modes.items()))
@@ -74,11 +77,11 @@ class RecordingSummary:
 
 
 def summarize(path: str | os.PathLike[str]) -> RecordingSummary:
-    """Read a complete recording once and summarise it."""
+    """Read a complete recording (or a franka_ros bag) once and summarise it."""
     summary = RecordingSummary(path=str(path))
     tcp_start: np.ndarray | None = None
     first_time: int | None = None
-    for message in read_messages(path):
+    for message in read_recording(path):
         summary.topics[message.topic] = summary.topics.get(message.topic, 0) + 1
         if message.typename == _STATE:
             state = decode(message.payload, RobotState)
