@@ -73,13 +73,21 @@ def service(*args: str) -> Iterator[subprocess.Popen[bytes]]:
     try:
         yield process
     finally:
-        if process.poll() is None:
-            process.send_signal(signal.SIGTERM)
-            try:
-                process.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                process.kill()
-                process.wait()
+        stop(process)
+
+
+def stop(
+    process: subprocess.Popen[Any], sig: signal.Signals = signal.SIGTERM, timeout: float = 10.0
+) -> None:
+    """Signal a process that still runs and wait for it; SIGKILL if it outlives timeout [s]."""
+    if process.poll() is not None:
+        return
+    process.send_signal(sig)
+    try:
+        process.wait(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        process.kill()
+        process.wait()
 
 
 @contextmanager

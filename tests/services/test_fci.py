@@ -24,7 +24,7 @@ from tankguard.recording import read_messages
 from tankguard.services import launcher
 from tankguard.services.queries import read_answer
 
-from .conftest import client, receive, service, tankguard_command
+from .conftest import client, receive, service, stop, tankguard_command
 
 _FCI_PORTS = (1337, 1338)  # the robot's and the hand's
 _START_S = 30.0
@@ -64,12 +64,7 @@ def franky_sim() -> Iterator[str]:
             raise AssertionError(f"franky-sim did not start on {address} in {_START_S:.0f} s")
         yield address
     finally:
-        process.send_signal(signal.SIGINT)
-        try:
-            process.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            process.kill()
-            process.wait()
+        stop(process, signal.SIGINT)
 
 
 def test_the_bridge_runs_the_hold_on_the_robots_clock(
@@ -203,12 +198,7 @@ def test_the_bridge_says_so_when_no_command_comes_in_time(
             if ready:
                 seen += process.stderr.readline()
     finally:
-        process.send_signal(signal.SIGTERM)
-        try:
-            process.wait(timeout=20)
-        except subprocess.TimeoutExpired:
-            process.kill()
-            process.wait()
+        stop(process, timeout=20)
     assert "no command has answered a state within 300 us in 5 s" in seen
     assert "command_deadline_us" in seen
     assert "Traceback" not in seen
