@@ -120,7 +120,7 @@ def xyz_figure(title: str, t: Array, position: Array, events: Sequence[SafetyEve
         ax.grid(True, lw=0.3)
         if k == 0:
             ax.set_title(title, fontsize=10)
-            if events:
+            if ax.get_legend_handles_labels()[0]:  # the events drawn may all be unlabelled
                 ax.legend(fontsize=7, loc="upper right")
     ax.set_xlabel("task time [s]")
     top = figure.add_subplot(grid[:, 1])
