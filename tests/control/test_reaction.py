@@ -28,4 +28,3 @@ def test_the_modes_follow_the_behaviour_tree() -> None:
     np.testing.assert_array_equal(reaction_torque(GuardMode.MONITORING, tau, dq, 40.0), tau)
     np.testing.assert_array_equal(reaction_torque(draining, tau, dq, 40.0), -40.0 * dq)
     np.testing.assert_array_equal(reaction_torque(compliant, tau, dq, 40.0), np.zeros(7))
-

@@ -49,8 +49,12 @@ def test_the_command_is_the_plans_torque_plus_the_joint_impedance(task: Task) ->
 def test_a_plan_of_another_length_is_refused(task: Task) -> None:
     plan = _plan(task)
     short = Plan(
-        task_hash=plan.task_hash, dt_s=plan.dt_s, q=plan.q[:100], dq=plan.dq[:100],
-        tau_tb=plan.tau_tb[:100], tau_gravity=plan.tau_gravity[:100],
+        task_hash=plan.task_hash,
+        dt_s=plan.dt_s,
+        q=plan.q[:100],
+        dq=plan.dq[:100],
+        tau_tb=plan.tau_tb[:100],
+        tau_gravity=plan.tau_gravity[:100],
         stiffness=plan.stiffness[:100],
     )
     with pytest.raises(ControlError, match="the plan lasts"):

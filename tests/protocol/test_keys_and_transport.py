@@ -53,8 +53,10 @@ def test_flags_override_the_endpoints() -> None:
 
 def test_a_users_file_is_taken_as_it_is(tmp_path: Path) -> None:
     path = tmp_path / "zenoh.json5"
-    path.write_text('{ mode: "client", connect: { endpoints: ["tcp/127.0.0.1:9100"] },'
-                    ' scouting: { multicast: { enabled: false } } }')
+    path.write_text(
+        '{ mode: "client", connect: { endpoints: ["tcp/127.0.0.1:9100"] },'
+        " scouting: { multicast: { enabled: false } } }"
+    )
     config = _as_dict(TransportConfig(config_file=path))
     assert config["mode"] == "client"
 

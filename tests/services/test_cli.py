@@ -23,7 +23,7 @@ def _run(*args: str) -> subprocess.CompletedProcess[str]:
     [
         ('[robot_server]\nmode = "sometimes"\n', "sometimes"),
         ("[robot_server]\nticks = 0\n", "ticks must be an int >= 1"),
-        ("[robot_server]\nawait_services = \"controller\"\n", "list of service names"),
+        ('[robot_server]\nawait_services = "controller"\n', "list of service names"),
         ("[robot_server]\nspeed = 3\n", "unknown key(s) ['speed']"),
         ("[robot_server.sim]\nseed = 1.5\n", "seed must be an int"),
         ("[robot_server.sim]\nq_init = [0, 0, 0]\n", "q_init"),

@@ -136,7 +136,10 @@ def test_no_robot_at_the_address_is_named_at_once() -> None:
 def test_a_wrong_fci_setting_is_named(args: tuple[str, ...], expected: str) -> None:
     result = subprocess.run(
         tankguard_command("robot-server", *args),
-        capture_output=True, text=True, timeout=60, check=False,
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
     )
     assert result.returncode == 1
     assert expected in result.stderr

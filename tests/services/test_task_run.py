@@ -125,8 +125,10 @@ def test_a_grasp_of_air_fails_while_the_robot_ticks(endpoint: str) -> None:
 
 def test_a_bad_task_file_is_named_on_the_command_line(tmp_path: Path) -> None:
     bad = tmp_path / "bad.toml"
-    bad.write_text('name = "x"\n[poses.a]\nposition = [0.4, 0.0, 0.4]\nrpy = [3.14, 0, 0]\n'
-                   '[[phases]]\nname = "p"\npose = "b"\nduration = 1.0\n')
+    bad.write_text(
+        'name = "x"\n[poses.a]\nposition = [0.4, 0.0, 0.4]\nrpy = [3.14, 0, 0]\n'
+        '[[phases]]\nname = "p"\npose = "b"\nduration = 1.0\n'
+    )
     result = subprocess.run(
         tankguard_command("run", "--task", str(bad)), capture_output=True, text=True, check=False
     )

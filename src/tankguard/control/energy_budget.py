@@ -112,8 +112,9 @@ class EnergyBudget:
         energy = self.initial_energy
         if energy.shape != (NUM_JOINTS,) or not np.all(np.isfinite(energy)):
             raise ControlError(f"a budget's initial_energy must be 7 finite numbers, got {energy}")
-        if not (np.all(self.lower > 0.0) and np.all(self.lower < energy)
-                and np.all(self.upper > energy)):
+        if not (
+            np.all(self.lower > 0.0) and np.all(self.lower < energy) and np.all(self.upper > energy)
+        ):
             raise ControlError("a budget's bounds must satisfy 0 < lower < initial_energy < upper")
 
     def check(

@@ -180,4 +180,3 @@ class GuardedController:
                 task_hash=self._task_hash,
             )
         )
-

@@ -34,9 +34,7 @@ def joint_impedance(
 class HoldPose:
     """Holds the joint positions of the first state it sees."""
 
-    def __init__(
-        self, stiffness: Vector = HOLD_STIFFNESS, damping: Vector = HOLD_DAMPING
-    ) -> None:
+    def __init__(self, stiffness: Vector = HOLD_STIFFNESS, damping: Vector = HOLD_DAMPING) -> None:
         for name, gains in (("stiffness", stiffness), ("damping", damping)):
             if gains.shape != (NUM_JOINTS,) or not np.all(np.isfinite(gains)) or np.any(gains < 0):
                 raise ControlError(f"{name} must be {NUM_JOINTS} finite values >= 0, got {gains}")

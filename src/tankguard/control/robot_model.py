@@ -225,6 +225,10 @@ class RobotModel:
         """C(q, dq) dq + g(q) [N m]."""
         return np.array(pin.nonLinearEffects(self._model, self._data, q, dq))
 
+    def coriolis_matrix(self, q: Vector, dq: Vector) -> Vector:
+        """C(q, dq), 7x7, with dM/dt = C + C^T (the momentum observer's C^T dq needs it)."""
+        return np.array(pin.computeCoriolisMatrix(self._model, self._data, q, dq))
+
     def forward_dynamics(self, q: Vector, dq: Vector, tau: Vector) -> Vector:
         """ddq [rad/s^2] under the total joint torque tau [N m] (gravity not added: tau is all)."""
         return np.array(pin.aba(self._model, self._data, q, dq, tau))

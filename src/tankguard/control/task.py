@@ -372,7 +372,10 @@ class Phase:
             with _within("gripper"):
                 gripper = GripperAction.from_mapping(_table("", mapping["gripper"]))
         return cls(
-            mapping["name"], mapping["pose"], mapping["duration"], gripper,
+            mapping["name"],
+            mapping["pose"],
+            mapping["duration"],
+            gripper,
             mapping.get("baseline_pose"),
         )
 
@@ -469,8 +472,13 @@ class PlanningParameters:
     max_iterations: int = 200
 
     def __post_init__(self) -> None:
-        for name in ("dt", "rotational_k_min", "rotational_k_max", "position_tolerance",
-                     "torque_rate_limit"):
+        for name in (
+            "dt",
+            "rotational_k_min",
+            "rotational_k_max",
+            "position_tolerance",
+            "torque_rate_limit",
+        ):
             number = _number(name, getattr(self, name), minimum=0.0, strict=True)
             object.__setattr__(self, name, number)
         weight = _number("torque_rate_weight", self.torque_rate_weight, minimum=0.0)

@@ -45,6 +45,7 @@ MESSAGE_CLASSES: Final[tuple[type, ...]] = (
     messages.GripperMove,
     messages.GripperGrasp,
     messages.SimWorldTruth,
+    messages.SimHumanTruth,
     messages.TankState,
     messages.SafetyEvent,
 )

@@ -52,6 +52,7 @@ class RobotKeys:
         "safety_events",
         "set_collision_behavior",
         "sim_ground_truth",
+        "sim_human_truth",
         "sim_prefix",
         "sim_world_truth",
         "state",
@@ -70,6 +71,7 @@ class RobotKeys:
         self.sim_prefix = f"{base}/sim"
         self.sim_ground_truth = f"{base}/sim/ground_truth"
         self.sim_world_truth = f"{base}/sim/world_truth"
+        self.sim_human_truth = f"{base}/sim/human_truth"
         self.tank_state = f"{base}/safety/tanks"
         self.safety_events = f"{base}/safety/events"
         self.alive_prefix = f"{base}/alive"

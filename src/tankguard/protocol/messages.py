@@ -30,6 +30,7 @@ __all__ = [
     "SafetyEventKind",
     "ServiceReply",
     "SimGroundTruth",
+    "SimHumanTruth",
     "SimWorldTruth",
     "TankState",
     "TorqueCommand",
@@ -206,6 +207,21 @@ class SimGroundTruth:
     tau_ext: Vector
     f_ext_tcp: Vector
     n_contacts: int
+
+
+@dataclass(slots=True)
+class SimHumanTruth:
+    """The simulator's truth about a human body part for one tick (evaluation only)."""
+
+    __msgtype__: ClassVar[str] = "tankguard_msgs/msg/SimHumanTruth"
+
+    seq: int
+    time: int
+    in_contact: bool
+    onset_time: int
+    contact_force: Vector
+    compression: float
+    energy_transferred: float
 
 
 @dataclass(slots=True)

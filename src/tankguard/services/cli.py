@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from tankguard.protocol.transport import Role, TransportConfig
-from tankguard.services import controller, launcher, recorder, robot_server, tools
+from tankguard.services import controller, experiment, launcher, recorder, robot_server, tools
 from tankguard.services.config_file import load_table, reject_unknown
 from tankguard.services.fci_config import FciConfig
 from tankguard.services.runtime import EXPECTED_ERRORS, report_error
@@ -200,6 +200,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(run=_up)
 
     tools.add_parsers(sub)
+    experiment.add_parsers(sub)
     return parser
 
 

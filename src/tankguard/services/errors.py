@@ -20,3 +20,17 @@ class LaunchError(ServiceError):
 class FciError(ServiceError):
     """A real robot (or its hand) could not be reached or refused a request; the message says
     what was tried."""
+
+
+class ScenarioFileError(ServiceError, ValueError):
+    """A scenario or battery file is invalid: ``key_path: reason`` (e.g. ``human.speed``)."""
+
+    def __init__(self, reason: str, key_path: str = "") -> None:
+        self.key_path = key_path
+        self.reason = reason
+        super().__init__(f"{key_path}: {reason}" if key_path else reason)
+
+    def within(self, prefix: str) -> ScenarioFileError:
+        """The same error one table further out."""
+        path = prefix if not self.key_path else f"{prefix}.{self.key_path}"
+        return ScenarioFileError(self.reason, path)

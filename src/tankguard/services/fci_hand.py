@@ -23,6 +23,7 @@ __all__ = ["FciHand", "open_hand"]
 _IDLE_READ_S: Final = 0.02
 _START_TIMEOUT_S: Final = 30.0  # a spawned interpreter imports pylibfranka and connects
 
+
 def _serve(address: str, conn: Connection) -> None:
     """The worker: connect, then run requests and report states until the pipe closes."""
     import pylibfranka  # noqa: PLC0415 - only the worker needs it
@@ -77,7 +78,11 @@ class FciHand:
     def start_grasp(self, request: GripperGrasp) -> None:
         """Close until an object is held with the request's force."""
         self._send(
-            "grasp", request.width, request.speed, request.force, request.epsilon_inner,
+            "grasp",
+            request.width,
+            request.speed,
+            request.force,
+            request.epsilon_inner,
             request.epsilon_outer,
         )
 
@@ -103,8 +108,9 @@ class FciHand:
 
     def state(self, time_ns: int) -> GripperState:
         """The hand's last state read by the worker, stamped now."""
-        return GripperState(time_ns, self._state.width, self._state.max_width,
-                            self._state.is_grasped)
+        return GripperState(
+            time_ns, self._state.width, self._state.max_width, self._state.is_grasped
+        )
 
 
 def open_hand(address: str) -> FciHand:

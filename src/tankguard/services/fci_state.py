@@ -49,7 +49,11 @@ SCALAR_FIELDS: Final = ("m_ee", "m_load", "m_total", "control_command_success_ra
 ERRORS_FIELDS: Final = ("current_errors", "last_motion_errors")
 # Every attribute of libfranka's RobotState that the mapping reads.
 FRANKA_ATTRIBUTES: Final = (
-    *FRANKA_FIELDS.values(), *SCALAR_FIELDS, *ERRORS_FIELDS, "time", "robot_mode"
+    *FRANKA_FIELDS.values(),
+    *SCALAR_FIELDS,
+    *ERRORS_FIELDS,
+    "time",
+    "robot_mode",
 )
 
 

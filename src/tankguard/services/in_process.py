@@ -4,7 +4,9 @@ DESIGN.md's batch mode: the cores the services wrap, driven tick by tick in lock
 what the recorder would have written (the robot's states and the controller's commands, tanks
 and safety events, the hand's state at 100 Hz, the world's truth) in an MCAP file, so the same
 analysis reads both. It also offers what the robot-server does not: sim-only pushes on the
-robot's bodies at chosen task times (an unplanned collision, a hand moving the arm).
+robot's bodies at chosen task times (an unplanned collision, a hand moving the arm), and
+detectors (control.detection) run live on each tick's state and tanks, as a controller would.
+A human body part in the scene (SimConfig.human) has its truth recorded under sim/human_truth.
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ from typing import Final
 
 import numpy as np
 
+from tankguard.control.detection import Detection, Detector
 from tankguard.control.law import SafetyLaw, TaskLaw
 from tankguard.protocol.codec import decode, encode, typename_of
 from tankguard.protocol.keys import RobotKeys
@@ -70,9 +73,11 @@ def run_in_process(
     *,
     ticks: int | None = None,
     pushes: Sequence[Push] = (),
+    detectors: Sequence[Detector] = (),
     robot: str = "panda",
-) -> None:
-    """Run the law for ticks (None: the task's duration) and record the run to output."""
+) -> dict[str, Detection | None]:
+    """Run the law for ticks (None: the task's duration) and record the run to output; the
+    detectors' first alarms by name."""
     keys = RobotKeys(robot)
     backend = SimBackend(config)
     sim = backend.robot
@@ -88,6 +93,9 @@ def run_in_process(
             before = law.elapsed_ns
             command = TorqueCommand(seq=state.seq, tau_d=law.tick(state))
             record.put(keys.command, command, state.time)
+            tanks = safety.tank_state if safety is not None else None
+            for detector in detectors:
+                detector.update(state, tanks)
             if safety is not None and safety.tank_state is not None:
                 record.put(keys.tank_state, safety.tank_state, state.time)
                 for event in safety.take_events():
@@ -107,6 +115,10 @@ def run_in_process(
             world = backend.world_truth()
             if world is not None:
                 record.put(keys.sim_world_truth, world, state.time)
+            human = sim.human_truth()
+            if human is not None:
+                record.put(keys.sim_human_truth, human, state.time)
+    return {detector.name: detector.first for detector in detectors}
 
 
 def _start_gripper_action(backend: SimBackend, keys: RobotKeys, request: tuple[str, bytes]) -> None:

@@ -75,7 +75,9 @@ def stack_services(config: StackConfig) -> tuple[ServiceSpec, ...]:
         common = (*common, "--config", str(config.config_file))
     server = [*common, "--listen", config.endpoint]
     for flag, value in (
-        ("--robot", config.robot), ("--robot-ip", config.robot_ip), ("--mode", config.mode)
+        ("--robot", config.robot),
+        ("--robot-ip", config.robot_ip),
+        ("--mode", config.mode),
     ):
         if value is not None:
             server += [flag, value]
@@ -149,8 +151,10 @@ class _Stack:
                 try:
                     process.wait(timeout=_STOP_TIMEOUT_S)
                 except subprocess.TimeoutExpired:
-                    print(f"up: {name} did not stop in {_STOP_TIMEOUT_S:.0f} s; killing it",
-                          file=sys.stderr)
+                    print(
+                        f"up: {name} did not stop in {_STOP_TIMEOUT_S:.0f} s; killing it",
+                        file=sys.stderr,
+                    )
                     process.kill()
                     process.wait()
 

@@ -223,9 +223,7 @@ class RobotServer:
         self.stats = _Stats()
         self._refusals: dict[str, int] = {}
         session, keys = runtime.session, runtime.keys
-        self._commands = session.declare_subscriber(
-            keys.command, zenoh.handlers.FifoChannel(4096)
-        )
+        self._commands = session.declare_subscriber(keys.command, zenoh.handlers.FifoChannel(4096))
         self._states = TypedPublisher(session, keys.state, RobotState, realtime=True)
         self._errors = TypedPublisher(session, keys.command_error, CommandError, realtime=False)
         self._truth: TypedPublisher | None = None
@@ -280,8 +278,11 @@ class RobotServer:
         self._errors.put(message)
         count = self._refusals[error] = self._refusals.get(error, 0) + 1
         if str(count).strip("0") == "1":  # the 1st, 10th, 100th...: every one is published
-            print(f"{SERVICE}: refused command #{count} of this kind: {error}: {detail}",
-                  file=sys.stderr, flush=True)
+            print(
+                f"{SERVICE}: refused command #{count} of this kind: {error}: {detail}",
+                file=sys.stderr,
+                flush=True,
+            )
 
     def _accept(self, sample: zenoh.Sample, expected_seq: int) -> TorqueCommand | None:
         """The command if it is a TorqueCommand for this tick; otherwise refuse it, None."""

@@ -16,6 +16,7 @@ from types import FrameType, TracebackType
 
 import zenoh
 
+from tankguard.analysis.detector_study import IncompleteRunError
 from tankguard.control.errors import ControlError
 from tankguard.protocol.errors import ProtocolError
 from tankguard.protocol.keys import RobotKeys
@@ -34,6 +35,7 @@ EXPECTED_ERRORS: tuple[type[Exception], ...] = (
     RecordingError,
     SimRobotError,
     OSError,
+    IncompleteRunError,
 )
 
 

@@ -38,7 +38,10 @@ class SimHand:
     def start_grasp(self, request: GripperGrasp) -> None:
         """Close until an object is held with the request's force."""
         self._gripper.start_grasp(
-            request.width, request.speed, request.force, request.epsilon_inner,
+            request.width,
+            request.speed,
+            request.force,
+            request.epsilon_inner,
             request.epsilon_outer,
         )
 

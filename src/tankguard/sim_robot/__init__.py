@@ -34,6 +34,7 @@ from tankguard.sim_robot.gripper import (
     SimGripper,
 )
 from tankguard.sim_robot.ground_truth import ContactTruth
+from tankguard.sim_robot.human import HumanContact
 from tankguard.sim_robot.model import (
     PandaModel,
     Table,
@@ -65,6 +66,7 @@ __all__ = [
     "GripperAction",
     "GripperCommandError",
     "GripperResult",
+    "HumanContact",
     "MismatchProfile",
     "MomentumObserver",
     "NoWorldError",

@@ -30,6 +30,7 @@ from tankguard.protocol.robot import (
 )
 from tankguard.sim_robot.collision import CollisionThresholds
 from tankguard.sim_robot.errors import CollisionBehaviorError, SimConfigError
+from tankguard.sim_robot.human import HumanContact
 from tankguard.sim_robot.model import Table
 from tankguard.sim_robot.validation import finite_vector
 
@@ -195,6 +196,8 @@ class SimConfig:
             push is held against rather than damped through [s].
         world: the peg-in-hole world (stand, peg, block with the hole, spring plate), built from
             the protocol's PegInHole as the task file's [environment]; None for none.
+        human: a human body part entering the scene (sim_robot.human); None for none. Built
+            from a scenario file (services.scenario), not from the robot-server's TOML.
     """
 
     seed: int = 0
@@ -217,6 +220,7 @@ class SimConfig:
     stop_hold_velocity: float = 0.02
     stop_brake_time: float = 0.05
     world: PegInHole | None = None
+    human: HumanContact | None = None
 
     def __post_init__(self) -> None:
         owner = "SimConfig"
@@ -274,6 +278,10 @@ class SimConfig:
                 table = dataclasses.replace(self.table, height=self.world.table_height)
                 _check_footprints(table, self.world)
                 object.__setattr__(self, "table", table)
+        if self.human is not None and not isinstance(self.human, HumanContact):
+            raise SimConfigError(
+                f"SimConfig.human must be a HumanContact or None, got {self.human!r}"
+            )
         gain = _number(owner, "observer_gain", self.observer_gain)
         if gain * 1e-3 >= 1.0 or gain == 0.0:
             raise SimConfigError(

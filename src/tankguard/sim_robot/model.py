@@ -38,6 +38,7 @@ from tankguard.sim_robot.contact_bits import (
     STATIC_CONTYPE,
 )
 from tankguard.sim_robot.errors import FingerWidthError, SimConfigError
+from tankguard.sim_robot.human import HumanContact, HumanIds, add_human, resolve_human
 from tankguard.sim_robot.world import WorldIds, add_peg_in_hole, resolve_world
 
 __all__ = [
@@ -154,11 +155,13 @@ class PandaIds:
 
 @dataclass(frozen=True, slots=True)
 class PandaModel:
-    """A compiled MuJoCo Panda and its resolved ids (world: the peg-in-hole's, if built)."""
+    """A compiled MuJoCo Panda and its resolved ids (world: the peg-in-hole's, human: the body
+    part's, if built)."""
 
     model: Any  # mujoco.MjModel (the bindings ship no type stubs)
     ids: PandaIds
     world: WorldIds | None = None
+    human: HumanIds | None = None
 
     def new_data(self) -> Any:
         """A fresh mujoco.MjData of this model."""
@@ -189,6 +192,7 @@ def panda_spec(
     table: Table | None = None,
     floor: bool = True,
     world: PegInHole | None = None,
+    human: HumanContact | None = None,
 ) -> Any:
     """An uncompiled mujoco.MjSpec of the Panda, its hand and (optionally) floor, table, world.
 
@@ -200,6 +204,7 @@ def panda_spec(
         floor: add a floor plane at z = 0.
         world: the peg-in-hole world (world.add_peg_in_hole), or None. Its table is `table`:
             put it at world.table_height (SimConfig does).
+        human: a human body part (human.add_human), or None.
     """
     spec = mujoco.MjSpec.from_string(_urdf_with_compiler())
     spec.modelname = "panda"
@@ -302,6 +307,8 @@ def panda_spec(
         )
     if world is not None:
         add_peg_in_hole(spec, world)
+    if human is not None:
+        add_human(spec, human)
     return spec
 
 
@@ -346,6 +353,7 @@ def build_panda(
     table: Table | None = None,
     floor: bool = True,
     world: PegInHole | None = None,
+    human: HumanContact | None = None,
 ) -> PandaModel:
     """Compile panda_spec(...) once and resolve its names to ids (arguments as panda_spec)."""
     spec = panda_spec(
@@ -355,10 +363,12 @@ def build_panda(
         table=table,
         floor=floor,
         world=world,
+        human=human,
     )
     model = spec.compile()
     world_ids = resolve_world(model, world) if world is not None else None
-    return PandaModel(model=model, ids=_resolve(model), world=world_ids)
+    human_ids = resolve_human(model, human) if human is not None else None
+    return PandaModel(model=model, ids=_resolve(model), world=world_ids, human=human_ids)
 
 
 def command_finger_width(panda: PandaModel, data: Any, width: float) -> None:

@@ -53,6 +53,7 @@ from tankguard.protocol.messages import (
     RobotMode,
     RobotState,
     SimGroundTruth,
+    SimHumanTruth,
     TorqueCommand,
 )
 from tankguard.protocol.robot import (
@@ -75,6 +76,7 @@ from tankguard.sim_robot.errors import (
 from tankguard.sim_robot.friction import GazFriction
 from tankguard.sim_robot.gripper import SimGripper
 from tankguard.sim_robot.ground_truth import GroundTruthProbe
+from tankguard.sim_robot.human import HumanDriver
 from tankguard.sim_robot.model import (
     CONTROL_TIMESTEP,
     URDF_HAND_MASS,
@@ -131,6 +133,7 @@ class SimRobot:
             table=config.table,
             floor=config.floor,
             world=config.world,
+            human=config.human,
         )
         self.model = RobotModel(
             hand_mass=URDF_HAND_MASS,
@@ -167,6 +170,14 @@ class SimRobot:
         self._world_probe = (
             WorldProbe(self._plant, self._d) if self._plant.world is not None else None
         )
+
+        human = self._plant.human
+        self._human = (
+            HumanDriver(self._m, self._d, config.human, human)
+            if config.human is not None and human is not None
+            else None
+        )
+        self._human_truth: SimHumanTruth | None = None
 
         self._rng = np.random.default_rng(config.seed)
         self._noisy = (mismatch.q_noise, mismatch.dq_noise, mismatch.tau_j_noise) != (0, 0, 0)
@@ -376,6 +387,11 @@ class SimRobot:
             raise NoWorldError("this robot has no peg-in-hole world: SimConfig.world is None")
         return self._world_probe.measure(self._seq)
 
+    def human_truth(self) -> SimHumanTruth | None:
+        """Sim only: the human body part's truth at the current tick (None without a human or
+        before the first tick)."""
+        return self._human_truth
+
     # ------------------------------------------------------------------ the tick
 
     def step(self, command: TorqueCommand | None) -> RobotState:
@@ -416,12 +432,16 @@ class SimRobot:
             self._stop_torque(ctrl)
         tau_link = np.subtract(ctrl, self._friction_true, out=self._tau_link)
         self.gripper.advance()
+        if self._human is not None:
+            self._human.before_step(self._seq)
         mujoco.mj_step(self._m, self._d)
         if not moving:
             # The brake's damping is integrated implicitly: it acted with the new velocity.
             tau_link -= self._damping_arm * self._dq_true
 
         self._seq += 1
+        if self._human is not None:
+            self._human_truth = self._human.after_step(self._seq)
         q, dq = self._measure_motion()
         tau_j = self._measure_torque()
         dtau_j = (tau_j - self._tau_j) * (1.0 / _DT)

@@ -1,0 +1,147 @@
+"""The detectors over recorded runs: their signals, first alarms, tuning and threshold sweeps.
+
+A run's signals are computed once from its MCAP by the very detectors that run live
+(control.detection), fed the recorded RobotState and TankState of each tick in seq order; an
+alarm at thresholds T is the first tick where any signal exceeds T, so tuning and sweeping need
+no re-run. Sim truth (SimHumanTruth) is read only to judge: the contact onset, the force on the
+body part, the energy transferred.
+
+Detector names: "tank" (the controller's tanks against their bounds), "builtin" (the FCI's
+estimate; franka_ros's thresholds or tuned ones), "observer" (the momentum observer).
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from typing import Final
+
+import numpy as np
+import numpy.typing as npt
+
+from tankguard.control.detection import (
+    ExternalTorqueSignal,
+    MomentumObserver,
+    SignalSource,
+    TankSignal,
+)
+from tankguard.control.robot_model import RobotModel
+from tankguard.protocol.codec import decode, typename_of
+from tankguard.protocol.messages import (
+    RobotState,
+    SafetyEvent,
+    SafetyEventKind,
+    SimHumanTruth,
+    TankState,
+)
+from tankguard.protocol.robot import Vector
+from tankguard.recording import read_messages
+
+__all__ = [
+    "DETECTOR_NAMES",
+    "IncompleteRunError",
+    "RunSignals",
+    "first_alarm",
+    "read_run",
+    "signal_sources",
+]
+
+DETECTOR_NAMES: Final = ("tank", "builtin", "observer")
+
+_STATE: Final = typename_of(RobotState)
+_TANKS: Final = typename_of(TankState)
+_HUMAN: Final = typename_of(SimHumanTruth)
+_EVENTS: Final = typename_of(SafetyEvent)
+
+
+class IncompleteRunError(ValueError):
+    """A recording lacks what the detector study needs (it names what is missing)."""
+
+
+def signal_sources(model: RobotModel) -> dict[str, SignalSource]:
+    """Fresh sources, one per detector (the observer keeps state: one set per run)."""
+    return {
+        "tank": TankSignal(),
+        "builtin": ExternalTorqueSignal(),
+        "observer": MomentumObserver(model),
+    }
+
+
+@dataclass(frozen=True, eq=False)
+class RunSignals:
+    """One run: its ticks' times [ns], each detector's signals (ticks x channels), the human's
+    truth (if any), the robot's own collision flags and the safety layer's compliance time."""
+
+    path: str
+    time_ns: npt.NDArray[np.int64]
+    signals: dict[str, Vector]
+    fci_collision: npt.NDArray[np.bool_]
+    onset_ns: int | None
+    contact_force: Vector
+    energy_transferred: Vector
+    compliant_ns: int | None
+    detected_ns: int | None
+
+
+def read_run(path: str | os.PathLike[str], model: RobotModel) -> RunSignals:
+    """The signals of one recorded run; IncompleteRunError if it has no states or no tanks."""
+    states: dict[int, RobotState] = {}
+    tanks: dict[int, TankState] = {}
+    humans: dict[int, SimHumanTruth] = {}
+    compliant = detected = None
+    for message in read_messages(path):
+        if message.typename == _STATE:
+            state = decode(message.payload, RobotState)
+            states[state.seq] = state
+        elif message.typename == _TANKS:
+            tank = decode(message.payload, TankState)
+            tanks[tank.seq] = tank
+        elif message.typename == _HUMAN:
+            human = decode(message.payload, SimHumanTruth)
+            humans[human.seq] = human
+        elif message.typename == _EVENTS:
+            event = decode(message.payload, SafetyEvent)
+            if event.kind == SafetyEventKind.COMPLIANT and compliant is None:
+                compliant = event.time
+            if event.kind == SafetyEventKind.COLLISION_DETECTED and detected is None:
+                detected = event.time
+    if not states:
+        raise IncompleteRunError(f"{os.fspath(path)}: no {_STATE} messages: not a robot's run")
+    if not tanks:
+        raise IncompleteRunError(
+            f"{os.fspath(path)}: no {_TANKS} messages: the tank detector needs a guarded run"
+        )
+    sources = signal_sources(model)
+    seqs = sorted(states)
+    rows: dict[str, list[Vector]] = {name: [] for name in sources}
+    for seq in seqs:
+        for name, source in sources.items():
+            rows[name].append(np.array(source.signals(states[seq], tanks.get(seq)), copy=True))
+    onsets = [h.onset_time for h in humans.values() if h.onset_time >= 0]
+    human_seqs = sorted(humans)
+    return RunSignals(
+        path=os.fspath(path),
+        time_ns=np.array([states[s].time for s in seqs], dtype=np.int64),
+        signals={name: np.array(values) for name, values in rows.items()},
+        fci_collision=np.array(
+            [
+                bool(states[s].joint_collision.any() or states[s].cartesian_collision.any())
+                for s in seqs
+            ]
+        ),
+        onset_ns=min(onsets) if onsets else None,
+        contact_force=np.array([np.linalg.norm(humans[s].contact_force) for s in human_seqs]),
+        energy_transferred=np.array(
+            [[humans[s].time, humans[s].energy_transferred] for s in human_seqs]
+        ).reshape(-1, 2),
+        compliant_ns=compliant,
+        detected_ns=detected,
+    )
+
+
+def first_alarm(run: RunSignals, name: str, thresholds: Vector, after_ns: int = 0) -> int | None:
+    """[ns] the first tick at or after after_ns where a signal of detector name exceeds its
+    threshold (thresholds: one per channel, or a scalar), None if none."""
+    over = (run.signals[name] > thresholds).any(axis=1) & (run.time_ns >= after_ns)
+    hits = np.flatnonzero(over)
+    return int(run.time_ns[hits[0]]) if hits.size else None

@@ -1,0 +1,275 @@
+"""A collision scenario file (TOML): who enters the robot's path, where, when, how fast.
+
+::
+
+    name = "chest_transfer"          # optional (default: the file's stem)
+    seed = 101                       # the sim's noise seed (default 0)
+    mismatch = "default"             # a SimConfig mismatch profile, or a table of its fields
+
+    [human]
+    region = "chest"                 # protocol.body_regions: skull, face, ..., hand, thigh, ...
+    constrained = true               # backed by a wall (stands still) or a free mass
+    speed = 0.0                      # [m/s] an unconstrained part's speed into the path
+    phase = "transfer"               # where: on the plan's TCP path, in this task phase ...
+    at = 0.5                         # ... at this fraction of it (0..1): the TCP meets it then
+    # or, instead of phase/at, an explicit place: position = [x, y, z] [m],
+    # direction = [dx, dy, dz] (the part's motion, towards the robot), arrive_s = 12.0 [s]
+    appear_s = 10.0                  # optional: when it enters the scene
+
+On the path, the part stands (or arrives) where the plan's TCP is at that moment, facing the
+TCP's motion head-on; it appears at the latest tick at which the plan's TCP is still
+APPEAR_CLEARANCE away from it, so it never appears inside the arm. Every error is a
+ScenarioFileError naming the key path (``human.speed``) and what was expected.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Final
+
+import numpy as np
+
+from tankguard.control.plan import Plan
+from tankguard.control.robot_model import RobotModel
+from tankguard.control.task import Task
+from tankguard.protocol.body_regions import BodyRegion
+from tankguard.services.errors import ScenarioFileError
+from tankguard.sim_robot import SimConfig
+from tankguard.sim_robot.config import DEFAULT_PROFILE, MismatchProfile
+from tankguard.sim_robot.errors import SimRobotError
+from tankguard.sim_robot.human import HumanContact
+
+__all__ = ["APPEAR_CLEARANCE", "Scenario", "load_scenario", "scenario_from_mapping"]
+
+APPEAR_CLEARANCE: Final = 0.25
+"""[m] the plan's TCP is at least this far from the part's centre when it appears: the pad's
+radius, the hand's and fingers' reach around the TCP, and a margin."""
+
+_TOP_KEYS: Final = ("name", "seed", "mismatch", "human")
+_HUMAN_KEYS: Final = (
+    "region",
+    "constrained",
+    "speed",
+    "phase",
+    "at",
+    "position",
+    "direction",
+    "arrive_s",
+    "appear_s",
+)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario; human None is a nominal run. place() resolves it on a plan."""
+
+    name: str
+    seed: int = 0
+    mismatch: MismatchProfile = DEFAULT_PROFILE
+    human: Mapping[str, Any] | None = None
+
+    def sim_config(self, task: Task, plan: Plan, model: RobotModel) -> SimConfig:
+        """The sim for this scenario: the task's world, its seed, mismatch and human."""
+        human = None if self.human is None else _place(self.human, task, plan, model)
+        return SimConfig(
+            seed=self.seed, mismatch=self.mismatch, world=task.environment, human=human
+        )
+
+    def arrive_s(self, task: Task) -> float | None:
+        """[s] when the part is due on the robot's path (None for a nominal run)."""
+        if self.human is None:
+            return None
+        if "arrive_s" in self.human:
+            return float(self.human["arrive_s"])
+        return _phase_time(self.human, task)
+
+
+def _number(key: str, value: object, minimum: float | None = None) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        raise ScenarioFileError(f"expected a finite number, got {value!r}", key)
+    if minimum is not None and value < minimum:
+        raise ScenarioFileError(f"expected a number >= {minimum}, got {value!r}", key)
+    return float(value)
+
+
+def _vector(key: str, value: object) -> tuple[float, float, float]:
+    if not isinstance(value, list) or len(value) != 3:
+        raise ScenarioFileError(f"expected a list of 3 numbers, got {value!r}", key)
+    x, y, z = (_number(f"{key}[{i}]", v) for i, v in enumerate(value))
+    return (x, y, z)
+
+
+def _reject_unknown(mapping: Mapping[str, Any], valid: tuple[str, ...], prefix: str) -> None:
+    for key in mapping:
+        if key not in valid:
+            path = f"{prefix}.{key}" if prefix else key
+            raise ScenarioFileError(f"unknown key; valid keys: {', '.join(valid)}", path)
+
+
+def _human(mapping: object) -> dict[str, Any]:
+    if not isinstance(mapping, Mapping):
+        raise ScenarioFileError(f"expected a table, got {mapping!r}", "human")
+    _reject_unknown(mapping, _HUMAN_KEYS, "human")
+    human: dict[str, Any] = {}
+    if "region" not in mapping:
+        raise ScenarioFileError("missing: a body part needs its region", "human.region")
+    region = mapping["region"]
+    if region not in {r.value for r in BodyRegion}:
+        valid = ", ".join(r.value for r in BodyRegion)
+        raise ScenarioFileError(f"unknown region {region!r}; valid: {valid}", "human.region")
+    human["region"] = region
+    constrained = mapping.get("constrained", False)
+    if not isinstance(constrained, bool):
+        raise ScenarioFileError(f"expected true or false, got {constrained!r}", "human.constrained")
+    human["constrained"] = constrained
+    speed = _number("human.speed", mapping.get("speed", 0.0), 0.0)
+    if constrained and speed != 0.0:
+        raise ScenarioFileError(
+            f"a constrained body part stands still: speed must be 0, got {speed}", "human.speed"
+        )
+    human["speed"] = speed
+    on_path = "phase" in mapping or "at" in mapping
+    explicit = [k for k in ("position", "direction", "arrive_s") if k in mapping]
+    if on_path == bool(explicit):
+        raise ScenarioFileError(
+            "give either phase and at (a place on the plan's path) or position, direction and "
+            "arrive_s (an explicit place)",
+            "human",
+        )
+    if on_path:
+        for key in ("phase", "at"):
+            if key not in mapping:
+                raise ScenarioFileError(f"missing: a place on the path needs {key}", f"human.{key}")
+        if not isinstance(mapping["phase"], str):
+            raise ScenarioFileError(
+                f"expected a phase name, got {mapping['phase']!r}", "human.phase"
+            )
+        human["phase"] = mapping["phase"]
+        at = _number("human.at", mapping["at"], 0.0)
+        if at > 1.0:
+            raise ScenarioFileError(f"expected a fraction in [0, 1], got {at}", "human.at")
+        human["at"] = at
+    else:
+        for key in ("position", "direction", "arrive_s"):
+            if key not in mapping:
+                raise ScenarioFileError(f"missing: an explicit place needs {key}", f"human.{key}")
+        human["position"] = _vector("human.position", mapping["position"])
+        human["direction"] = _vector("human.direction", mapping["direction"])
+        if not any(human["direction"]):
+            raise ScenarioFileError("expected a non-zero direction", "human.direction")
+        human["arrive_s"] = _number("human.arrive_s", mapping["arrive_s"], 0.0)
+    if "appear_s" in mapping:
+        human["appear_s"] = _number("human.appear_s", mapping["appear_s"], 0.0)
+    return human
+
+
+def scenario_from_mapping(mapping: Mapping[str, Any], default_name: str) -> Scenario:
+    """A scenario from a parsed TOML table (a scenario file, or a battery's [[scenarios]])."""
+    _reject_unknown(mapping, _TOP_KEYS, "")
+    name = mapping.get("name", default_name)
+    if not isinstance(name, str) or not name or "/" in name:
+        raise ScenarioFileError(f"expected a non-empty name without '/', got {name!r}", "name")
+    seed = mapping.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ScenarioFileError(f"expected an integer >= 0, got {seed!r}", "seed")
+    raw = mapping.get("mismatch", "default")
+    try:
+        table = {"profile": raw} if isinstance(raw, str) else raw
+        if not isinstance(table, Mapping):
+            raise ScenarioFileError(f"expected a profile name or a table, got {raw!r}", "mismatch")
+        mismatch = MismatchProfile.from_mapping(table)
+    except SimRobotError as exc:
+        raise ScenarioFileError(str(exc), "mismatch") from None
+    human = _human(mapping["human"]) if "human" in mapping else None
+    return Scenario(name=name, seed=seed, mismatch=mismatch, human=human)
+
+
+def load_scenario(path: Path) -> Scenario:
+    """A scenario file; ScenarioFileError (naming the file and the key) if it is invalid."""
+    try:
+        mapping = tomllib.loads(path.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioFileError(f"{path}: not TOML: {exc}") from None
+    try:
+        return scenario_from_mapping(mapping, path.stem)
+    except ScenarioFileError as exc:
+        raise ScenarioFileError(f"{path}: {exc.reason}", exc.key_path) from None
+
+
+def _phase_time(human: Mapping[str, Any], task: Task) -> float:
+    names = [phase.name for phase in task.phases]
+    if human["phase"] not in names:
+        raise ScenarioFileError(
+            f"unknown phase {human['phase']!r}; the task's phases: {', '.join(names)}",
+            "human.phase",
+        )
+    start = 0.0
+    for phase in task.phases:
+        if phase.name == human["phase"]:
+            return start + float(human["at"]) * phase.duration
+        start += phase.duration
+    raise AssertionError("unreachable")  # pragma: no cover
+
+
+def _place(human: Mapping[str, Any], task: Task, plan: Plan, model: RobotModel) -> HumanContact:
+    """The HumanContact on the plan: explicit, or where the TCP is at the phase's moment."""
+    if "position" in human:
+        position = np.array(human["position"])
+        direction = np.array(human["direction"])
+        arrive = float(human["arrive_s"])
+    else:
+        arrive = _phase_time(human, task)
+        i = min(round(arrive / plan.dt_s), plan.q.shape[0] - 2)
+        position = model.t_world_tcp(plan.q[i])[:3, 3]
+        velocity = model.t_world_tcp(plan.q[i + 1])[:3, 3] - position
+        if np.linalg.norm(velocity) < 1e-9:
+            raise ScenarioFileError(
+                f"the plan's TCP stands still at {arrive:.2f} s: nothing would meet the part",
+                "human.at",
+            )
+        direction = -velocity / np.linalg.norm(velocity)  # head-on
+    appear = human.get("appear_s")
+    if appear is None:
+        appear = _appear_time(position, direction, float(human["speed"]), arrive, plan, model)
+    try:
+        return HumanContact(
+            region=BodyRegion(human["region"]),
+            position=(float(position[0]), float(position[1]), float(position[2])),
+            direction=(float(direction[0]), float(direction[1]), float(direction[2])),
+            arrive_s=arrive,
+            appear_s=float(appear),
+            speed=float(human["speed"]),
+            constrained=bool(human["constrained"]),
+        )
+    except SimRobotError as exc:
+        raise ScenarioFileError(str(exc), "human") from None
+
+
+def _appear_time(
+    position: np.ndarray,
+    direction: np.ndarray,
+    speed: float,
+    arrive: float,
+    plan: Plan,
+    model: RobotModel,
+) -> float:
+    """The latest time (10 ms steps) the plan's TCP is APPEAR_CLEARANCE from the part; on a
+    short path that never is, the time it is farthest (the part then appears nearest the arm's
+    reach that the path allows, and its truth shows any contact from then)."""
+    unit = direction / np.linalg.norm(direction)
+    best, best_distance = 0.0, -1.0
+    t = arrive
+    while t >= 0.0:
+        where = position - unit * speed * (arrive - t)
+        tcp = model.t_world_tcp(plan.q[min(round(t / plan.dt_s), plan.q.shape[0] - 1)])[:3, 3]
+        distance = float(np.linalg.norm(tcp - where))
+        if distance >= APPEAR_CLEARANCE:
+            return t
+        if distance > best_distance:
+            best, best_distance = t, distance
+        t -= 0.01
+    return best

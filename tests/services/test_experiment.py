@@ -1,0 +1,103 @@
+"""Detectors live and offline agree on a real collision run; scenario and recording errors."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tankguard.analysis.calibration import calibrate
+from tankguard.analysis.detector_study import IncompleteRunError, first_alarm, read_run
+from tankguard.control.detection import (
+    FRANKA_ROS_THRESHOLDS,
+    Detector,
+    ExternalTorqueSignal,
+    MomentumObserver,
+    TankSignal,
+)
+from tankguard.control.guarded import GuardedController
+from tankguard.control.plan import load_plan
+from tankguard.control.robot_model import RobotModel
+from tankguard.control.task import default_task
+from tankguard.recording import McapWriter, WriterOptions
+from tankguard.services.errors import ScenarioFileError
+from tankguard.services.in_process import run_in_process
+from tankguard.services.scenario import load_scenario, scenario_from_mapping
+from tankguard.sim_robot import SimConfig
+
+from .conftest import OptimisedPlan
+
+_CHEST = {
+    "name": "chest",
+    "seed": 4,
+    "human": {"region": "chest", "constrained": True, "phase": "approach", "at": 0.5},
+}
+
+
+def test_live_and_offline_detection_of_a_human_collision_agree(
+    tmp_path: Path, optimised_plan: OptimisedPlan
+) -> None:
+    model = RobotModel()
+    task = default_task(model=model)
+    plan = load_plan(optimised_plan.path, task_hash=task.content_hash)
+    world = SimConfig(seed=0, world=task.environment)
+    run_in_process(
+        GuardedController(plan, task, None, model, react=False), world, tmp_path / "m.mcap"
+    )
+    budget = calibrate([tmp_path / "m.mcap"], plan, initial_energy=task.controller.e_tf)
+    scenario = scenario_from_mapping(_CHEST, "chest")
+    config = scenario.sim_config(task, plan, model)
+    assert config.human is not None
+    thresholds = {
+        "tank": np.zeros(7),
+        "builtin": FRANKA_ROS_THRESHOLDS * 0.25,
+        "observer": np.full(7, 3.0),
+    }
+    live = run_in_process(
+        GuardedController(plan, task, budget, model, react=False),
+        config,
+        tmp_path / "c.mcap",
+        ticks=4000,
+        detectors=[
+            Detector("tank", TankSignal(), thresholds["tank"]),
+            Detector("builtin", ExternalTorqueSignal(), thresholds["builtin"]),
+            Detector("observer", MomentumObserver(model), thresholds["observer"]),
+        ],
+    )
+    run = read_run(tmp_path / "c.mcap", model)
+    assert run.onset_ns is not None
+    assert run.contact_force.max() > 10.0
+    for name, detection in live.items():
+        offline = first_alarm(run, name, thresholds[name])
+        assert (None if detection is None else detection.time) == offline, name
+    assert live["observer"] is not None and live["observer"].time >= run.onset_ns
+
+
+def test_bad_scenario_files_are_refused_with_their_key_path(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.toml"
+    bad.write_text(
+        '[human]\nregion = "chest"\nconstrained = true\nspeed = 0.3\nphase = "approach"\nat = 0.5\n'
+    )
+    with pytest.raises(ScenarioFileError, match="stands still") as info:
+        load_scenario(bad)
+    assert info.value.key_path == "human.speed"
+    with pytest.raises(ScenarioFileError, match="unknown region 'elbow'"):
+        scenario_from_mapping({"human": {"region": "elbow", "phase": "a", "at": 0.1}}, "x")
+    with pytest.raises(ScenarioFileError, match="expected a fraction"):
+        scenario_from_mapping({"human": {"region": "hand", "phase": "a", "at": 2}}, "x")
+    with pytest.raises(ScenarioFileError) as info:
+        scenario_from_mapping({"seed": -1}, "x")
+    assert info.value.key_path == "seed"
+
+
+def test_a_foreign_or_truncated_recording_is_named(tmp_path: Path) -> None:
+    foreign = tmp_path / "foreign.mcap"
+    with McapWriter(foreign, WriterOptions(overwrite=True)):
+        pass
+    with pytest.raises(IncompleteRunError, match="no tankguard_msgs/msg/RobotState"):
+        read_run(foreign, RobotModel())
+    truncated = tmp_path / "truncated.mcap"
+    truncated.write_bytes(b"\x89MCAP0\r\n" + b"\x00" * 10)
+    with pytest.raises(Exception, match="(?i)mcap|damaged|truncated"):
+        read_run(truncated, RobotModel())
