@@ -71,7 +71,9 @@ def test_live_and_offline_detection_of_a_human_collision_agree(
     for name, detection in live.items():
         offline = first_alarm(run, name, thresholds[name])
         assert (None if detection is None else detection.time) == offline, name
-    assert live["observer"] is not None and live["observer"].time >= run.onset_ns
+    observer = live["observer"]
+    assert observer is not None
+    assert observer.time >= run.onset_ns
 
 
 def test_bad_scenario_files_are_refused_with_their_key_path(tmp_path: Path) -> None:
@@ -99,5 +101,5 @@ def test_a_foreign_or_truncated_recording_is_named(tmp_path: Path) -> None:
         read_run(foreign, RobotModel())
     truncated = tmp_path / "truncated.mcap"
     truncated.write_bytes(b"\x89MCAP0\r\n" + b"\x00" * 10)
-    with pytest.raises(Exception, match="(?i)mcap|damaged|truncated"):
+    with pytest.raises(Exception, match=r"(?i)mcap|damaged|truncated"):
         read_run(truncated, RobotModel())

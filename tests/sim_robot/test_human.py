@@ -52,7 +52,7 @@ def test_a_free_hand_moving_into_the_arm_reports_onset_force_and_energy() -> Non
     tcp = np.array([0.3069, 0.0, 0.4869])  # Q_START's TCP
     human = HumanContact(
         "hand",
-        tuple(tcp + [0.0, 0.05, 0.0]),
+        tuple(tcp + np.array([0.0, 0.05, 0.0])),
         (0.0, -1.0, 0.0),
         arrive_s=0.5,
         appear_s=0.1,
