@@ -13,6 +13,7 @@ ALLOWED_PROTOCOL = {
     "tankguard.protocol.description",
     "tankguard.protocol.errors",
     "tankguard.protocol.environment",
+    "tankguard.protocol.body_regions",  # ISO/TS 15066 figures, plain data: the human's model
 }
 FORBIDDEN_ROOTS = {"zenoh", "pinocchio", "casadi"}
 
