@@ -74,6 +74,10 @@ def test_live_and_offline_detection_of_a_human_collision_agree(
     observer = live["observer"]
     assert observer is not None
     assert observer.time >= run.onset_ns
+    # The tanks' deviation at the bounds' half-widths is the tank detector itself.
+    half_width = 0.5 * (budget.upper[0] - budget.lower[0])
+    deviation = first_alarm(run, "tank_deviation", half_width)
+    assert deviation == first_alarm(run, "tank", thresholds["tank"])
 
 
 def test_bad_scenario_files_are_refused_with_their_key_path(tmp_path: Path) -> None:

@@ -6,7 +6,8 @@ alarm at thresholds T is the first tick where any signal exceeds T, so tuning an
 no re-run. Sim truth (SimHumanTruth) is read only to judge: the contact onset, the force on the
 body part, the energy transferred.
 
-Detector names: "tank" (the controller's tanks against their bounds), "builtin" (the FCI's
+Detector names: "tank" (the controller's tanks against their bounds), "tank_deviation" (the
+tanks' distance from the middle of their bounds, for bounds of other widths), "builtin" (the FCI's
 estimate; franka_ros's thresholds or tuned ones), "observer" (the momentum observer).
 """
 
@@ -23,6 +24,7 @@ from tankguard.control.detection import (
     ExternalTorqueSignal,
     MomentumObserver,
     SignalSource,
+    TankDeviation,
     TankSignal,
 )
 from tankguard.control.robot_model import RobotModel
@@ -46,7 +48,7 @@ __all__ = [
     "signal_sources",
 ]
 
-DETECTOR_NAMES: Final = ("tank", "builtin", "observer")
+DETECTOR_NAMES: Final = ("tank", "tank_deviation", "builtin", "observer")
 
 _STATE: Final = typename_of(RobotState)
 _TANKS: Final = typename_of(TankState)
@@ -62,6 +64,7 @@ def signal_sources(model: RobotModel) -> dict[str, SignalSource]:
     """Fresh sources, one per detector (the observer keeps state: one set per run)."""
     return {
         "tank": TankSignal(),
+        "tank_deviation": TankDeviation(),
         "builtin": ExternalTorqueSignal(),
         "observer": MomentumObserver(model),
     }

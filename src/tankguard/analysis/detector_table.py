@@ -5,6 +5,9 @@ The rows (each a detector at one set of thresholds):
 
 - tank: the controller's tanks against the calibrated bounds (threshold 0 J, as live);
 - builtin_franka_ros: the FCI estimate at franka_ros's collision thresholds;
+- tank_tuned: the tanks with bounds tuned as the others' thresholds: each tank's half-width
+  1.1 x the farthest its tank strayed from the bounds' middle in the training runs (the live
+  bounds are the calibration run's spread plus a fixed 0.1 J margin, set before any training);
 - builtin_tuned, observer_tuned: per channel, 1.1 x the largest signal in the training runs, the
   lowest thresholds with no false positive there (TUNING_MARGIN above it).
 
@@ -40,6 +43,9 @@ __all__ = [
 TUNING_MARGIN: Final = 1.1
 DETECTION_WINDOW_NS: Final = 2_000_000_000
 _TANK_ZERO: Final = np.zeros(NUM_JOINTS)
+_SWEPT: Final = (("tank", "tank_deviation"), ("builtin", "builtin"), ("observer", "observer"))
+"""(curve name, signal source): the tanks are swept on their deviation, so that bounds
+narrower than the live ones are on the curve too."""
 
 
 @dataclass(frozen=True)
@@ -52,10 +58,8 @@ class DetectorRow:
 
 
 def tuned_thresholds(training: Sequence[RunSignals], source: str) -> Vector:
-    """Per channel, TUNING_MARGIN x the largest training signal (>= 0 for the tanks)."""
+    """Per channel, TUNING_MARGIN x the largest training signal."""
     peak: Vector = np.max([run.signals[source].max(axis=0) for run in training], axis=0)
-    if source == "tank":
-        return np.maximum(peak, 0.0) * TUNING_MARGIN
     tuned: Vector = peak * TUNING_MARGIN
     return tuned
 
@@ -64,6 +68,7 @@ def detector_rows(training: Sequence[RunSignals]) -> list[DetectorRow]:
     """The table's rows, tuned on the training runs."""
     return [
         DetectorRow("tank", "tank", _TANK_ZERO),
+        DetectorRow("tank_tuned", "tank_deviation", tuned_thresholds(training, "tank_deviation")),
         DetectorRow("builtin_franka_ros", "builtin", FRANKA_ROS_THRESHOLDS),
         DetectorRow("builtin_tuned", "builtin", tuned_thresholds(training, "builtin")),
         DetectorRow("observer_tuned", "observer", tuned_thresholds(training, "observer")),
@@ -111,17 +116,15 @@ def sweep(
     collisions: Sequence[RunSignals],
     scales: Sequence[float] = tuple(np.geomspace(0.25, 4.0, 13)),
 ) -> dict[str, list[dict[str, float]]]:
-    """Each detector's ROC: thresholds = scale x tuned (the tanks: scale x 0.05 J above the
-    bounds, and the bounds themselves), false-positive rate on nominal runs against the
-    detection rate on collision runs."""
+    """Each detector's ROC: thresholds = scale x tuned (the tanks: scale x the tuned bounds'
+    half-widths, below and above the live bounds), false-positive rate on nominal runs against
+    the detection rate on collision runs."""
     curves: dict[str, list[dict[str, float]]] = {}
-    for source in ("tank", "builtin", "observer"):
+    for name, source in _SWEPT:
         base = tuned_thresholds(training, source)
-        if source == "tank":
-            base = np.maximum(base, 0.05)
         points = []
-        for scale in (0.0, *scales) if source == "tank" else scales:
-            row = DetectorRow(source, source, base * scale)
+        for scale in scales:
+            row = DetectorRow(name, source, base * scale)
             summary = _summary(row, nominal, collisions)
             points.append(
                 {
@@ -130,5 +133,5 @@ def sweep(
                     "detection_rate": summary["detection_rate"] or 0.0,
                 }
             )
-        curves[source] = points
+        curves[name] = points
     return curves
