@@ -9,6 +9,7 @@ import pytest
 
 from tankguard.analysis.calibration import calibrate
 from tankguard.analysis.detector_study import IncompleteRunError, first_alarm, read_run
+from tankguard.analysis.guard_report import guard_report
 from tankguard.control.detection import (
     FRANKA_ROS_THRESHOLDS,
     Detector,
@@ -78,6 +79,20 @@ def test_live_and_offline_detection_of_a_human_collision_agree(
     half_width = 0.5 * (budget.upper[0] - budget.lower[0])
     deviation = first_alarm(run, "tank_deviation", half_width)
     assert deviation == first_alarm(run, "tank", thresholds["tank"])
+    # Reacting, the controller's own detection is the tank detector's alarm, live and offline.
+    guarded = run_in_process(
+        GuardedController(plan, task, budget, model),
+        config,
+        tmp_path / "g.mcap",
+        ticks=4000,
+        detectors=[Detector("tank", TankSignal(), thresholds["tank"])],
+    )
+    report = guard_report(tmp_path / "g.mcap")
+    assert report.first_detection_s is not None
+    assert guarded["tank"] is not None
+    assert guarded["tank"].time == first_alarm(
+        read_run(tmp_path / "g.mcap", model), "tank", thresholds["tank"]
+    )
 
 
 def test_bad_scenario_files_are_refused_with_their_key_path(tmp_path: Path) -> None:

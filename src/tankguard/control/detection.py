@@ -85,9 +85,10 @@ class TankSignal:
         self._inside = np.full(NUM_JOINTS, -np.inf)
 
     def signals(self, state: RobotState, tanks: TankState | None) -> Vector:
-        if tanks is None or not tanks.coupled:
-            # Decoupled tanks are frozen (the reaction has run): nothing more to detect.
+        if tanks is None:
             return self._inside
+        # Not masked when decoupled: the tick that detects is already decoupled (its TankState
+        # shows the reaction it started), and the frozen tanks stay where they left the bounds.
         violation: Vector = np.maximum(tanks.lower - tanks.energy, tanks.energy - tanks.upper)
         return violation
 
