@@ -15,19 +15,19 @@ from typing import Any
 
 import numpy as np
 
+from tankguard.analysis.run_data import read_run
 from tankguard.control.cartesian_impedance import BaselineController
 from tankguard.control.robot_model import RobotModel
 from tankguard.control.task import Task
 from tankguard.control.timeline import PhaseTimeline
 from tankguard.protocol.codec import decode, typename_of
-from tankguard.protocol.messages import RobotState, SimWorldTruth
+from tankguard.protocol.messages import RobotState
 from tankguard.recording import read_messages
 from tankguard.recording.errors import RecordingError
 
 __all__ = ["MotionFigures", "baseline_peak_spring_energy", "motion_figures"]
 
 _STATE = typename_of(RobotState)
-_WORLD = typename_of(SimWorldTruth)
 
 
 @dataclass(frozen=True)
@@ -46,33 +46,25 @@ class MotionFigures:
 
 
 def motion_figures(path: str | os.PathLike[str], task: Task) -> MotionFigures:
-    """The figures of a recorded run of task."""
-    times, positions, torques, velocities, commands = [], [], [], [], []
-    compression = 0.0
-    for message in read_messages(path, topics=None):
-        if message.typename == _STATE:
-            state = decode(message.payload, RobotState)
-            times.append(state.time)
-            positions.append(state.o_t_ee.reshape(4, 4, order="F")[:3, 3].copy())
-            torques.append(state.tau_j.copy())
-            velocities.append(state.dq.copy())
-            commands.append(state.tau_j_d.copy())
-        elif message.typename == _WORLD:
-            truth = decode(message.payload, SimWorldTruth)
-            compression = max(compression, truth.spring_compression)
-    if len(times) < 2:
+    """The figures of a recorded run of task (read once, analysis.run_data)."""
+    run = read_run(path)
+    states = run.states
+    if len(states) < 2:
         raise RecordingError(f"{path} holds fewer than two RobotStates: no motion to judge")
-    t = (np.array(times) - times[0]) * 1e-9
-    tau, dq = np.array(torques), np.array(velocities)
+    t = run.task_time_s()
+    # o_t_ee is column-major: the translation is elements 12..14.
+    positions = states["o_t_ee"][:, 12:15]
+    tau, dq = states["tau_j"], states["dq"]
     dt = np.diff(t, append=t[-1] + (t[-1] - t[-2]))
     power = task.controller.c_loss * tau**2 + tau * dq
     metabolic = float(np.sum(np.maximum(power, 0.0) * dt[:, None]))
-    rate = np.abs(np.diff(np.array(commands), axis=0)) / np.diff(t)[:, None]
+    rate = np.abs(np.diff(states["tau_j_d"], axis=0)) / np.diff(t)[:, None]
     errors = []
     for i, end in enumerate(PhaseTimeline(task).ends_ns):
         k = min(int(np.searchsorted(t, end * 1e-9)), len(t) - 1)
         target = np.array(task.phase_pose(i).position)
         errors.append(round(float(np.linalg.norm(positions[k] - target)) * 1e3, 3))
+    compression = float(run.world["spring_compression"].max()) if len(run.world) else 0.0
     stiffness = task.environment.spring_stiffness
     return MotionFigures(
         phase_end_errors_mm=errors,
@@ -87,7 +79,7 @@ def baseline_peak_spring_energy(path: str | os.PathLike[str], task: Task) -> flo
     [J]: the law replayed on the recorded states (it is deterministic) to read its spring."""
     law = BaselineController(task, RobotModel())
     peak = 0.0
-    for message in read_messages(path, topics=None):
+    for message in read_messages(path):
         if message.typename == _STATE:
             law.tick(decode(message.payload, RobotState))
             peak = max(peak, law.spring_energy())
