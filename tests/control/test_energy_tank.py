@@ -52,18 +52,20 @@ def test_over_a_run_the_energy_changes_by_injected_minus_drawn(
 def test_the_ratios_are_those_of_eqs_29_and_32_and_never_divide_by_zero() -> None:
     tanks = EnergyTanks(0.5)  # d = 1
     tau, dq, power = np.arange(7.0), np.full(7, 0.1), np.full(7, 2.0)
-    flows = tanks.step(tau, dq, power, 0.0, coupled=True)
-    np.testing.assert_allclose(flows.ratio, -tau)  # u = -tau_c / d
-    np.testing.assert_allclose(flows.injection, power)  # U = P / d
+    tanks.step(tau, dq, power, 0.0, coupled=True)
+    ratio, injection = tanks.ratios(tau, power)
+    np.testing.assert_allclose(ratio, -tau)  # u = -tau_c / d
+    np.testing.assert_allclose(injection, power)  # U = P / d
     # The actuator's output of eq. (28), -u d, is the control torque itself.
-    np.testing.assert_allclose(-flows.ratio * tanks.state, tau)
+    np.testing.assert_allclose(-ratio * tanks.state, tau)
     empty = EnergyTanks(0.5)
     empty.step(np.ones(7), np.ones(7), np.zeros(7), 1.0, coupled=True)  # drawn below zero
     assert np.all(empty.energy < 0.0)
     assert np.all(empty.state == 0.0)
-    flows = empty.step(np.ones(7), np.ones(7), np.ones(7), 1e-3, coupled=True)
-    np.testing.assert_allclose(flows.ratio, -1.0 / D_FLOOR)
-    assert np.all(np.isfinite(flows.injection))
+    empty.step(np.ones(7), np.ones(7), np.ones(7), 1e-3, coupled=True)
+    ratio, injection = empty.ratios(np.ones(7), np.ones(7))
+    np.testing.assert_allclose(ratio, -1.0 / D_FLOOR)
+    assert np.all(np.isfinite(injection))
 
 
 def test_decoupled_tanks_are_frozen() -> None:

@@ -15,8 +15,8 @@ Choices, where the thesis leaves room:
 - The tank integrates H, not d: forward Euler on H is exactly the power balance (what is
   injected minus what is drawn, tick by tick), while Euler on d would add a d-dot^2 dt^2 / 2
   error each tick. The continuous dynamics are the same.
-- u_j and U_j are reported with d_j floored at D_FLOOR, so an emptied tank never divides by
-  zero; they do not enter the integration, which needs no division.
+- u_j and U_j (EnergyTanks.ratios) are computed with d_j floored at D_FLOOR, so an emptied
+  tank never divides by zero; they do not enter the integration, which needs no division.
 - H is not clamped at 0: in monitor-only mode the tank is an observer's account and may go
   below 0; coupled, its lower bound (> 0) decouples it first.
 """
@@ -37,12 +37,10 @@ D_FLOOR: Final = 1e-3
 
 
 class TankFlows(NamedTuple):
-    """One tick's flows per joint: injected P [W], drawn tau_c dq [W], u (eq. 29), U (eq. 32)."""
+    """One tick's flows per joint: injected P [W], drawn tau_c dq [W]."""
 
     injected: Vector
     drawn: Vector
-    ratio: Vector
-    injection: Vector
 
 
 class EnergyTanks:
@@ -75,8 +73,16 @@ class EnergyTanks:
         """
         if not coupled:
             zero = np.zeros(NUM_JOINTS)
-            return TankFlows(zero, zero, zero, zero)
+            return TankFlows(zero, zero)
         drawn = tau_c * dq
-        d = np.maximum(self.state, D_FLOOR)
         self._energy += (injected_power - drawn) * dt_s
-        return TankFlows(injected_power, drawn, -tau_c / d, injected_power / d)
+        return TankFlows(injected_power, drawn)
+
+    def ratios(self, tau_c: Vector, injected_power: Vector) -> tuple[Vector, Vector]:
+        """(u, U) of eqs. (29) and (32) at the tanks' present state: u = -tau_c / d,
+        U = P / d, d floored at D_FLOOR. Not needed to run the tanks (step integrates H), so
+        computed only when asked for, never in the 1 kHz loop."""
+        d = np.maximum(self.state, D_FLOOR)
+        ratio: Vector = -tau_c / d
+        injection: Vector = injected_power / d
+        return ratio, injection

@@ -54,12 +54,17 @@ class PlanMismatchError(ControlError):
 
 class PlanSample(NamedTuple):
     """The plan at one instant: q*, dq* [rad, rad/s], the torque to command [N m] (without the
-    arm's gravity) and the nominal power of that torque per joint [W]."""
+    arm's gravity)."""
 
     q: Vector
     dq: Vector
     tau_command: Vector
-    power: Vector
+
+    @property
+    def power(self) -> Vector:
+        """The nominal power of the commanded torque per joint [W]."""
+        power: Vector = self.tau_command * self.dq
+        return power
 
 
 @dataclass(frozen=True, eq=False)
@@ -79,6 +84,7 @@ class Plan:
     stiffness: Vector
     gripper: tuple[tuple[float, GripperAction], ...] = ()
     metadata: dict[str, Any] = field(default_factory=dict)
+    _command: Vector = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.dt_s) and self.dt_s > 0.0):
@@ -96,6 +102,8 @@ class Plan:
         times = [t for t, _ in self.gripper]
         if times != sorted(times):
             raise ControlError(f"the plan's gripper actions must be in time order, got {times}")
+        # Once, not per sample at 1 kHz.
+        object.__setattr__(self, "_command", self.tau_tb - self.tau_gravity)
 
     @property
     def t_s(self) -> Vector:
@@ -109,14 +117,13 @@ class Plan:
 
     @property
     def tau_command(self) -> Vector:
-        """tau_tb without the arm's gravity: what goes to FCI [N m]."""
-        command: Vector = self.tau_tb - self.tau_gravity
-        return command
+        """tau_tb without the arm's gravity: what goes to FCI [N m] (a copy)."""
+        return self._command.copy()
 
     @property
     def power(self) -> Vector:
         """The commanded torque's nominal power per joint, tau_command * dq [W]."""
-        power: Vector = self.tau_command * self.dq
+        power: Vector = self._command * self.dq
         return power
 
     @property
@@ -144,10 +151,9 @@ class Plan:
         h11 = s * s * (s - 1.0)
         q = h00 * self.q[i] + h10 * self.dt_s * dq0 + h01 * self.q[i + 1] + h11 * self.dt_s * dq1
         dq = (1.0 - s) * dq0 + s * dq1
-        tau0 = self.tau_tb[i] - self.tau_gravity[i]
-        tau1 = self.tau_tb[i + 1] - self.tau_gravity[i + 1]
-        tau = (1.0 - s) * tau0 + s * tau1
-        return PlanSample(q, dq, tau, tau * dq)
+        command = self._command
+        tau = (1.0 - s) * command[i] + s * command[i + 1]
+        return PlanSample(q, dq, tau)
 
 
 def save_plan(plan: Plan, path: Path) -> None:
