@@ -29,11 +29,13 @@ from tankguard.sim_robot import SimConfig
 
 from .conftest import OptimisedPlan
 
-_CHEST = {
-    "name": "chest",
-    "seed": 4,
-    "human": {"region": "chest", "constrained": True, "phase": "approach", "at": 0.5},
+_CHEST_PART: dict[str, object] = {
+    "region": "chest",
+    "constrained": True,
+    "phase": "approach",
+    "at": 0.8,
 }
+_CHEST = {"name": "chest", "seed": 4, "human": _CHEST_PART}
 
 
 def test_live_and_offline_detection_of_a_human_collision_agree(
@@ -59,7 +61,7 @@ def test_live_and_offline_detection_of_a_human_collision_agree(
         GuardedController(plan, task, budget, model, react=False),
         config,
         tmp_path / "c.mcap",
-        ticks=4000,
+        ticks=5000,
         detectors=[
             Detector("tank", TankSignal(), thresholds["tank"]),
             Detector("builtin", ExternalTorqueSignal(), thresholds["builtin"]),
@@ -84,7 +86,7 @@ def test_live_and_offline_detection_of_a_human_collision_agree(
         GuardedController(plan, task, budget, model),
         config,
         tmp_path / "g.mcap",
-        ticks=4000,
+        ticks=5000,
         detectors=[Detector("tank", TankSignal(), thresholds["tank"])],
     )
     report = guard_report(tmp_path / "g.mcap")
@@ -93,6 +95,24 @@ def test_live_and_offline_detection_of_a_human_collision_agree(
     assert guarded["tank"].time == first_alarm(
         read_run(tmp_path / "g.mcap", model), "tank", thresholds["tank"]
     )
+
+
+def test_a_part_that_would_appear_inside_the_arm_is_refused(
+    optimised_plan: OptimisedPlan,
+) -> None:
+    model = RobotModel()
+    task = default_task(model=model)
+    plan = load_plan(optimised_plan.path, task_hash=task.content_hash)
+    # Halfway through the approach, the arm has never been clear of a part standing there.
+    early = scenario_from_mapping({**_CHEST, "human": {**_CHEST_PART, "at": 0.5}}, "early")
+    with pytest.raises(ScenarioFileError, match="inside the arm") as info:
+        early.sim_config(task, plan, model)
+    assert info.value.key_path == "human.at"
+    # Given a speed, the part enters from afar and is clear when it appears.
+    moving = {"region": "hand", "constrained": False, "speed": 0.25, "phase": "approach", "at": 0.5}
+    config = scenario_from_mapping({"human": moving}, "moving").sim_config(task, plan, model)
+    assert config.human is not None
+    assert config.human.appear_s < config.human.arrive_s
 
 
 def test_bad_scenario_files_are_refused_with_their_key_path(tmp_path: Path) -> None:

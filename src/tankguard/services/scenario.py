@@ -17,13 +17,16 @@
     appear_s = 10.0                  # optional: when it enters the scene
 
 On the path, the part stands (or arrives) where the plan's TCP is at that moment, facing the
-TCP's motion head-on; it appears at the latest tick at which the plan's TCP is still
-APPEAR_CLEARANCE away from it, so it never appears inside the arm. Every error is a
-ScenarioFileError naming the key path (``human.speed``) and what was expected.
+TCP's motion head-on; it appears at the latest tick at which the plan's arm is still
+HAND_CLEARANCE from the hand and ARM_CLEARANCE from the arm's links, so it never appears inside
+the arm (a pad appearing in a link is struck by the contact solver, not by the robot's motion);
+a placement that is never clear is refused. Every error is a ScenarioFileError naming the key
+path (``human.speed``) and what was expected.
 """
 
 from __future__ import annotations
 
+import itertools
 import math
 import tomllib
 from collections.abc import Mapping
@@ -43,11 +46,16 @@ from tankguard.sim_robot.config import DEFAULT_PROFILE, MismatchProfile
 from tankguard.sim_robot.errors import SimRobotError
 from tankguard.sim_robot.human import HumanContact
 
-__all__ = ["APPEAR_CLEARANCE", "Scenario", "load_scenario", "scenario_from_mapping"]
+__all__ = ["ARM_CLEARANCE", "HAND_CLEARANCE", "Scenario", "load_scenario", "scenario_from_mapping"]
 
-APPEAR_CLEARANCE: Final = 0.25
-"""[m] the plan's TCP is at least this far from the part's centre when it appears: the pad's
-radius, the hand's and fingers' reach around the TCP, and a margin."""
+ARM_CLEARANCE: Final = 0.16
+"""[m] a part appears at least this far from the arm's skeleton (the segments between its
+links' origins): the pad's radius, a link's radius and a margin."""
+HAND_CLEARANCE: Final = 0.18
+"""[m] and this far from the hand's axis (flange to TCP, and on to a held peg's tip): the pad's
+radius, the hand's half-width with open fingers (~0.1 m) and a margin."""
+_ARM: Final = tuple(f"panda_link{i}" for i in range(1, 9))
+_REACH_BELOW_TCP: Final = 0.1  # [m] a held peg's length beyond the TCP
 
 _TOP_KEYS: Final = ("name", "seed", "mismatch", "human")
 _HUMAN_KEYS: Final = (
@@ -257,19 +265,43 @@ def _appear_time(
     plan: Plan,
     model: RobotModel,
 ) -> float:
-    """The latest time (10 ms steps) the plan's TCP is APPEAR_CLEARANCE from the part; on a
-    short path that never is, the time it is farthest (the part then appears nearest the arm's
-    reach that the path allows, and its truth shows any contact from then)."""
+    """The latest time (10 ms steps) the plan's arm is clear of the part (ARM_CLEARANCE,
+    HAND_CLEARANCE); ScenarioFileError if it never is (the part would appear inside the arm,
+    and the contact solver, not the robot's motion, would strike it)."""
     unit = direction / np.linalg.norm(direction)
-    best, best_distance = 0.0, -1.0
+    best = -np.inf
     t = arrive
     while t >= 0.0:
         where = position - unit * speed * (arrive - t)
-        tcp = model.t_world_tcp(plan.q[min(round(t / plan.dt_s), plan.q.shape[0] - 1)])[:3, 3]
-        distance = float(np.linalg.norm(tcp - where))
-        if distance >= APPEAR_CLEARANCE:
+        clearance = _clearance(model, plan.q[min(round(t / plan.dt_s), plan.q.shape[0] - 1)], where)
+        if clearance >= 0.0:
             return t
-        if distance > best_distance:
-            best, best_distance = t, distance
+        best = max(best, clearance)
         t -= 0.01
-    return best
+    raise ScenarioFileError(
+        f"the part would appear inside the arm ({-best:.3f} m too near even at its best moment): "
+        "place it later in the phase, give it a speed, or set appear_s",
+        "human.at",
+    )
+
+
+def _clearance(model: RobotModel, q: np.ndarray, point: np.ndarray) -> float:
+    """[m] how much farther than its clearance the point is from the arm and the hand (< 0:
+    too near)."""
+    arm = [model.t_world_frame(q, frame)[:3, 3] for frame in _ARM]
+    tcp = model.t_world_tcp(q)
+    hand = [arm[-1], tcp[:3, 3], tcp[:3, 3] + _REACH_BELOW_TCP * tcp[:3, 2]]
+    return min(
+        _polyline_distance(arm, point) - ARM_CLEARANCE,
+        _polyline_distance(hand, point) - HAND_CLEARANCE,
+    )
+
+
+def _polyline_distance(points: list[np.ndarray], point: np.ndarray) -> float:
+    """[m] the distance from point to the nearest segment between consecutive points."""
+    nearest = np.inf
+    for a, b in itertools.pairwise(points):
+        ab = b - a
+        s = float(np.clip(np.dot(point - a, ab) / max(float(np.dot(ab, ab)), 1e-12), 0.0, 1.0))
+        nearest = min(nearest, float(np.linalg.norm(point - (a + s * ab))))
+    return nearest
