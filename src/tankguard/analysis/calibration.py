@@ -52,7 +52,12 @@ def calibration_run(path: str | os.PathLike[str], plan: Plan) -> CalibrationRun:
 
 
 def calibrate(
-    runs: Sequence[Path], plan: Plan, *, initial_energy: float, margin: float = DEFAULT_MARGIN_J
+    runs: Sequence[Path],
+    plan: Plan,
+    *,
+    initial_energy: float,
+    margin: float = DEFAULT_MARGIN_J,
+    spread_factor: float = 1.0,
 ) -> EnergyBudget:
     """The budget of plan from recorded runs of it (control.energy_budget: how it is made)."""
     return build_budget(
@@ -60,5 +65,6 @@ def calibrate(
         plan,
         initial_energy=initial_energy,
         margin=margin,
+        spread_factor=spread_factor,
         metadata={"recordings": [path.name for path in runs]},
     )

@@ -10,10 +10,12 @@ tau_TB dq* nor the joint-torque sensor's tau_J dq (which also carries gravity an
 - power[i, j]: the mean drawn power of joint j over [t_i, t_i + dt) on the plan's grid [W],
   averaged over the calibration runs; binned tick by tick, weighted by each tick's step, so
   that injecting it over a bin's ticks puts back exactly what a calibration run drew there.
-- lower, upper: each tank's bounds [J] per grid sample, E_TF -/+ (margin + spread_j), constant
-  along the task as in the thesis (Fig. 11); spread_j is the largest excursion a calibration
-  run's tank makes when replayed against the averaged power (0 for a single run): bounds at
-  least as wide as the runs' own scatter, plus a margin for what they did not show.
+- lower, upper: each tank's bounds [J] per grid sample, E_TF -/+ (margin + spread_factor x
+  spread_j), constant along the task as in the thesis (Fig. 11); spread_j is the largest
+  excursion a calibration run's tank makes when replayed against the averaged power (0 for a
+  single run). One run: the margin alone stands for the scatter it cannot show (0.1 J). Several
+  runs: their scatter sets the bounds, as a threshold detector is tuned on nominal runs (e.g.
+  1.1 x the spread and a 1 mJ floor, analysis.detector_table).
 - initial_energy: H_j(0) = E_TF [J] (eq. 30).
 - plan_hash and task_hash: the plan and the task it was calibrated for; a guarded run refuses
   a budget of another plan or task (BudgetMismatchError).
@@ -163,6 +165,7 @@ def build_budget(
     *,
     initial_energy: float,
     margin: float = DEFAULT_MARGIN_J,
+    spread_factor: float = 1.0,
     metadata: dict[str, Any] | None = None,
 ) -> EnergyBudget:
     """The budget of a plan from its calibration runs (module docstring: how bounds are set)."""
@@ -170,6 +173,8 @@ def build_budget(
         raise CalibrationError("calibration needs at least one completed run")
     if not (np.isfinite(margin) and margin >= 0.0):
         raise CalibrationError(f"the margin must be finite and >= 0 J, got {margin}")
+    if not (np.isfinite(spread_factor) and spread_factor >= 1.0):
+        raise CalibrationError(f"the spread factor must be finite and >= 1, got {spread_factor}")
     samples = plan.q.shape[0]
     dt_ns = round(plan.dt_s * 1e9)
     duration_ns = round(plan.duration_s * 1e9)
@@ -194,14 +199,19 @@ def build_budget(
         [np.max(np.abs(np.cumsum((power - p) * plan.dt_s, axis=0)), axis=0) for p in powers],
         axis=0,
     )
-    half_width = margin + spread
+    half_width = margin + spread_factor * spread
     energy = np.full(NUM_JOINTS, initial_energy)
     if np.any(half_width >= energy):
         raise CalibrationError(
             f"bounds of E_TF -/+ {np.round(half_width, 3).tolist()} J would reach an empty tank "
             f"(E_TF = {initial_energy} J): lower the margin or raise e_tf"
         )
-    facts = {"runs": len(runs), "margin_j": margin, "spread_j": spread.tolist()}
+    facts = {
+        "runs": len(runs),
+        "margin_j": margin,
+        "spread_factor": spread_factor,
+        "spread_j": spread.tolist(),
+    }
     return EnergyBudget(
         plan_hash=plan_content_hash(plan),
         task_hash=plan.task_hash,
