@@ -72,12 +72,14 @@ def signal_sources(model: RobotModel) -> dict[str, SignalSource]:
 
 @dataclass(frozen=True, eq=False)
 class RunSignals:
-    """One run: its ticks' times [ns], each detector's signals (ticks x channels), the human's
-    truth (if any), the robot's own collision flags and the safety layer's compliance time."""
+    """One run: its ticks' times [ns], each detector's signals (ticks x channels), the TCP's
+    measured position (ticks x 3) [m], the human's truth (if any), the robot's own collision
+    flags and the safety layer's compliance time."""
 
     path: str
     time_ns: npt.NDArray[np.int64]
     signals: dict[str, Vector]
+    tcp_position: Vector
     fci_collision: npt.NDArray[np.bool_]
     onset_ns: int | None
     contact_force: Vector
@@ -126,6 +128,8 @@ def read_run(path: str | os.PathLike[str], model: RobotModel) -> RunSignals:
         path=os.fspath(path),
         time_ns=np.array([states[s].time for s in seqs], dtype=np.int64),
         signals={name: np.array(values) for name, values in rows.items()},
+        # o_t_ee travels column-major: the translation is elements 12..14.
+        tcp_position=np.array([states[s].o_t_ee[12:15] for s in seqs]),
         fci_collision=np.array(
             [
                 bool(states[s].joint_collision.any() or states[s].cartesian_collision.any())

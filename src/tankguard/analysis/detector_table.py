@@ -1,20 +1,21 @@
 """The detector comparison over a battery's recordings: tuned on nominal training runs, judged on
 the other nominal runs and the collision runs; and threshold sweeps for each detector's ROC.
 
-The rows (each a detector at one set of thresholds):
+The rows (each a detector at one set of thresholds, all set from the same nominal training runs):
 
-- tank: the controller's tanks against the calibrated bounds (threshold 0 J, as live);
+- tank: the controller's tanks against their bounds (threshold 0 J, as live); the bounds are
+  calibrated on the training runs (services.experiment): E_TF -/+ (TANK_FLOOR_J + TUNING_MARGIN
+  x the farthest a training run's tank strayed), the rule the other rows follow;
 - builtin_franka_ros: the FCI estimate at franka_ros's collision thresholds;
-- tank_tuned: the tanks with bounds tuned as the others' thresholds: each tank's half-width
-  1.1 x the farthest its tank strayed from the bounds' middle in the training runs (the live
-  bounds are the calibration run's spread plus a fixed 0.1 J margin, set before any training);
-- builtin_tuned, observer_tuned: per channel, 1.1 x the largest signal in the training runs, the
-  lowest thresholds with no false positive there (TUNING_MARGIN above it).
+- builtin_tuned, observer_tuned: per channel, TUNING_MARGIN x the largest signal in the training
+  runs, the lowest thresholds with no false positive there.
 
-A collision run is detected when an alarm comes at or after the true contact onset and within
-DETECTION_WINDOW_NS; latency is alarm - onset. The detection runs are blind (the safety layer
-monitors but does not react) so that every detector sees the same, unanswered collision; the
-physical outcome (forces, energy, compliance) comes from the run where the tanks react.
+A collision run is detected when the first alarm of the run comes at or after the true contact
+onset and within DETECTION_WINDOW_NS; latency is alarm - onset. An alarm before the onset is an
+early alarm: a false alarm in that run, not a detection. The detection runs are blind (the
+safety layer monitors but does not react) so that every detector sees the same, unanswered
+collision; the physical outcome (forces, energy, compliance) comes from the run where the tanks
+react.
 """
 
 from __future__ import annotations
@@ -31,21 +32,24 @@ from tankguard.protocol.robot import NUM_JOINTS, Vector
 
 __all__ = [
     "DETECTION_WINDOW_NS",
+    "TANK_FLOOR_J",
     "TUNING_MARGIN",
+    "CollisionResult",
     "DetectorRow",
     "collision_result",
     "detector_rows",
+    "per_collision",
     "sweep",
     "table",
     "tuned_thresholds",
 ]
 
 TUNING_MARGIN: Final = 1.1
+TANK_FLOOR_J: Final = 0.001
+"""[J] the tanks' bounds are never narrower than this beyond E_TF: ~6 sigma of the random walk
+the sensors' noise alone gives a tank over the 30 s task."""
 DETECTION_WINDOW_NS: Final = 2_000_000_000
 _TANK_ZERO: Final = np.zeros(NUM_JOINTS)
-_SWEPT: Final = (("tank", "tank_deviation"), ("builtin", "builtin"), ("observer", "observer"))
-"""(curve name, signal source): the tanks are swept on their deviation, so that bounds
-narrower than the live ones are on the curve too."""
 
 
 @dataclass(frozen=True)
@@ -65,31 +69,41 @@ def tuned_thresholds(training: Sequence[RunSignals], source: str) -> Vector:
 
 
 def detector_rows(training: Sequence[RunSignals]) -> list[DetectorRow]:
-    """The table's rows, tuned on the training runs."""
+    """The table's rows, tuned on the training runs (the tanks: through their bounds)."""
     return [
         DetectorRow("tank", "tank", _TANK_ZERO),
-        DetectorRow("tank_tuned", "tank_deviation", tuned_thresholds(training, "tank_deviation")),
         DetectorRow("builtin_franka_ros", "builtin", FRANKA_ROS_THRESHOLDS),
         DetectorRow("builtin_tuned", "builtin", tuned_thresholds(training, "builtin")),
         DetectorRow("observer_tuned", "observer", tuned_thresholds(training, "observer")),
     ]
 
 
-def collision_result(run: RunSignals, row: DetectorRow) -> float | None:
-    """[ms] the detection latency in a collision run, None when missed (or no contact)."""
+@dataclass(frozen=True)
+class CollisionResult:
+    """One detector on one collision run: latency [ms] (None: missed), and whether it alarmed
+    before the contact began (then it is not a detection)."""
+
+    latency_ms: float | None
+    early: bool
+
+
+def collision_result(run: RunSignals, row: DetectorRow) -> CollisionResult:
+    """The detector's result on a collision run (no contact at all: missed)."""
     if run.onset_ns is None:
-        return None
-    alarm = first_alarm(run, row.source, row.thresholds, after_ns=run.onset_ns)
+        return CollisionResult(None, early=False)
+    alarm = first_alarm(run, row.source, row.thresholds)
     if alarm is None or alarm - run.onset_ns > DETECTION_WINDOW_NS:
-        return None
-    return (alarm - run.onset_ns) * 1e-6
+        return CollisionResult(None, early=False)
+    if alarm < run.onset_ns:
+        return CollisionResult(None, early=True)
+    return CollisionResult((alarm - run.onset_ns) * 1e-6, early=False)
 
 
 def _summary(
     row: DetectorRow, judged: Sequence[RunSignals], collisions: Sequence[RunSignals]
 ) -> dict[str, Any]:
-    latencies = [collision_result(run, row) for run in collisions]
-    found = [x for x in latencies if x is not None]
+    results = [collision_result(run, row) for run in collisions]
+    found = [r.latency_ms for r in results if r.latency_ms is not None]
     false_positives = sum(
         first_alarm(run, row.source, row.thresholds) is not None for run in judged
     )
@@ -99,6 +113,7 @@ def _summary(
         "max_latency_ms": float(np.max(found)) if found else None,
         "false_positives": false_positives,
         "nominal_runs": len(judged),
+        "early_alarms": sum(r.early for r in results),
         "thresholds": [round(float(x), 4) for x in row.thresholds],
     }
 
@@ -106,30 +121,43 @@ def _summary(
 def table(
     training: Sequence[RunSignals], judged: Sequence[RunSignals], collisions: Sequence[RunSignals]
 ) -> dict[str, dict[str, Any]]:
-    """Per detector row: detection_rate, median/max latency [ms], false positives on judged."""
+    """Per detector row: detection_rate, median/max latency [ms], false positives on judged,
+    early alarms on the collision runs."""
     return {row.name: _summary(row, judged, collisions) for row in detector_rows(training)}
+
+
+def per_collision(
+    training: Sequence[RunSignals], collisions: Sequence[RunSignals]
+) -> list[dict[str, CollisionResult]]:
+    """Each collision run's result by detector row."""
+    rows = detector_rows(training)
+    return [{row.name: collision_result(run, row) for row in rows} for run in collisions]
 
 
 def sweep(
     training: Sequence[RunSignals],
-    nominal: Sequence[RunSignals],
+    tank_half_width: Vector,
+    judged: Sequence[RunSignals],
     collisions: Sequence[RunSignals],
     scales: Sequence[float] = tuple(np.geomspace(0.25, 4.0, 13)),
 ) -> dict[str, list[dict[str, float]]]:
-    """Each detector's ROC: thresholds = scale x tuned (the tanks: scale x the tuned bounds'
-    half-widths, below and above the live bounds), false-positive rate on nominal runs against
-    the detection rate on collision runs."""
+    """Each detector's ROC: thresholds = scale x tuned (the tanks: on their deviation from the
+    bounds' middle, at scale x the live bounds' half-widths: bounds of other widths), the
+    false-positive rate on the judged nominal runs against the detection rate."""
+    bases = {
+        "tank": ("tank_deviation", tank_half_width),
+        "builtin": ("builtin", tuned_thresholds(training, "builtin")),
+        "observer": ("observer", tuned_thresholds(training, "observer")),
+    }
     curves: dict[str, list[dict[str, float]]] = {}
-    for name, source in _SWEPT:
-        base = tuned_thresholds(training, source)
+    for name, (source, base) in bases.items():
         points = []
         for scale in scales:
-            row = DetectorRow(name, source, base * scale)
-            summary = _summary(row, nominal, collisions)
+            summary = _summary(DetectorRow(name, source, base * scale), judged, collisions)
             points.append(
                 {
                     "scale": float(scale),
-                    "false_positive_rate": summary["false_positives"] / max(len(nominal), 1),
+                    "false_positive_rate": summary["false_positives"] / max(len(judged), 1),
                     "detection_rate": summary["detection_rate"] or 0.0,
                 }
             )

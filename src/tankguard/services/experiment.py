@@ -12,15 +12,21 @@ A battery file (TOML)::
     name = "chest_transfer"
     ...
 
-The runs are in one process (services.in_process), the plan is the task's (cached), the budget
-is calibrated from a monitor-only run (seed 0) first. A collision scenario runs twice: blind
-(the tanks monitor, nothing reacts but the robot's own reflex) for the detectors, and guarded
-(the tanks react) for the physical outcome. One MCAP per run in DIR, and DIR/index.json.
+The runs are in one process (services.in_process) and the plan is the task's (cached). Every
+detector is tuned on the same nominal training runs: they run monitor-only (the tanks log the
+power drawn, nothing reacts), the tanks' budget is calibrated on them (bounds: TANK_FLOOR_J +
+TUNING_MARGIN x their spread, analysis.detector_table), the other detectors' thresholds are
+tuned on their signals. Then the judged nominal runs and each collision scenario run blind (the
+tanks monitor with the budget, nothing reacts but the robot's own reflex), so that each
+detector's alarms are its own and not another's reaction; each collision runs again guarded
+(the tanks react) for the physical outcome, with a growing push after it (analysis.probe) for
+the force that moves the robot then. One MCAP per run in DIR, the budget and DIR/index.json.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import tomllib
 from collections.abc import Mapping
@@ -35,7 +41,15 @@ from rich.table import Table
 
 from tankguard.analysis.calibration import calibrate
 from tankguard.analysis.detector_study import RunSignals, read_run
-from tankguard.analysis.detector_table import sweep, table
+from tankguard.analysis.detector_table import (
+    TANK_FLOOR_J,
+    TUNING_MARGIN,
+    CollisionResult,
+    per_collision,
+    sweep,
+    table,
+)
+from tankguard.analysis.probe import ProbeRamp, force_to_move
 from tankguard.control.detection import (
     FRANKA_ROS_THRESHOLDS,
     Detector,
@@ -49,7 +63,7 @@ from tankguard.control.robot_model import RobotModel
 from tankguard.control.task import Task, default_task
 from tankguard.protocol.body_regions import region_model
 from tankguard.services.errors import ScenarioFileError
-from tankguard.services.in_process import run_in_process
+from tankguard.services.in_process import Push, run_in_process
 from tankguard.services.planning import plan_task
 from tankguard.services.scenario import Scenario, scenario_from_mapping
 from tankguard.sim_robot import SimConfig
@@ -57,7 +71,10 @@ from tankguard.sim_robot import SimConfig
 __all__ = ["Battery", "add_parsers", "compare", "load_battery", "run_battery", "sweep_dir"]
 
 INDEX_FILE: Final = "index.json"
-_CALIBRATION_SEED: Final = 0
+BUDGET_FILE: Final = "budget.npz"
+PROBE_AFTER_ARRIVAL_S: Final = 1.0
+"""[s] the probe begins this long after the part is due: past the reaction of a detection
+within the goal's latency and the drain's settling."""
 
 
 @dataclass(frozen=True)
@@ -129,19 +146,34 @@ def _live_detectors() -> list[Detector]:
     ]
 
 
-def _budget(task: Task, plan: Plan, model: RobotModel, out: Path) -> EnergyBudget:
-    path = out / "budget.npz"
-    if path.exists():
-        return load_budget(path)
-    calibration = out / "calibration.mcap"
-    monitor = GuardedController(plan, task, None, model, react=False)
-    run_in_process(monitor, SimConfig(seed=_CALIBRATION_SEED, world=task.environment), calibration)
-    budget = calibrate([calibration], plan, initial_energy=task.controller.e_tf)
-    save_budget(budget, path)
+def _training_budget(task: Task, plan: Plan, runs: list[Path], out: Path) -> EnergyBudget:
+    """The tanks' budget from the monitor-only training runs, tuned as the other detectors."""
+    budget = calibrate(
+        runs,
+        plan,
+        initial_energy=task.controller.e_tf,
+        margin=TANK_FLOOR_J,
+        spread_factor=TUNING_MARGIN,
+    )
+    save_budget(budget, out / BUDGET_FILE)
     return budget
 
 
-def _outcome(run: RunSignals, scenario: Scenario) -> dict[str, Any]:
+def _probe(scenario: Scenario, config: SimConfig, arrive: float) -> ProbeRamp:
+    """The growing push after a collision: on the hand, away from the body part."""
+    assert config.human is not None, scenario.name
+    return ProbeRamp(start_s=arrive + PROBE_AFTER_ARRIVAL_S, direction=config.human.direction)
+
+
+def _pushes(probe: ProbeRamp) -> tuple[Push, ...]:
+    unit = np.array(probe.direction)
+    return tuple(
+        Push(probe.body, (*(force * unit).tolist(), 0.0, 0.0, 0.0), start, probe.step_s)
+        for start, force in probe.steps_n()
+    )
+
+
+def _outcome(run: RunSignals, scenario: Scenario, probe: ProbeRamp | None) -> dict[str, Any]:
     """The physical outcome of a guarded collision run (sim truth, evaluation only)."""
     assert scenario.human is not None
     region = region_model(scenario.human["region"])
@@ -153,6 +185,7 @@ def _outcome(run: RunSignals, scenario: Scenario) -> dict[str, Any]:
         until = run.compliant_ns if run.compliant_ns is not None else times[-1]
         energy = float(values[times <= until][-1]) if (times <= until).any() else 0.0
     onset = run.onset_ns
+    probe_ns = np.inf if probe is None else probe.start_s * 1e9
     return {
         "onset_s": None if onset is None else onset * 1e-9,
         "peak_force_n": round(peak, 2),
@@ -162,102 +195,179 @@ def _outcome(run: RunSignals, scenario: Scenario) -> dict[str, Any]:
         "time_to_compliance_ms": None
         if onset is None or run.compliant_ns is None
         else round((run.compliant_ns - onset) * 1e-6, 1),
+        "force_to_move_n": None if probe is None else force_to_move(run, probe),
+        "probe_max_n": None if probe is None else probe.max_force_n,
         "tank_detected_live": run.detected_ns is not None,
-        "fci_reflex": bool(run.fci_collision.any()),
+        # Before the probe: pushing the arm hard enough trips the robot's reflex by design.
+        "fci_reflex": bool(run.fci_collision[run.time_ns - run.time_ns[0] < probe_ns].any()),
     }
 
 
 def run_battery(path: Path, out: Path, *, progress: bool = True) -> dict[str, Any]:
-    """Run a battery into out (one MCAP a run, index.json) and return its comparison."""
+    """Run a battery into out (one MCAP a run, the budget, index.json); its comparison."""
     battery = load_battery(path)
     out.mkdir(parents=True, exist_ok=True)
     model = RobotModel()
     task = default_task(model=model)
     plan = load_plan(plan_task(task).path, task_hash=task.content_hash)
-    budget = _budget(task, plan, model, out)
-    entries: list[dict[str, Any]] = []
-    jobs = [(s, "nominal") for s in battery.nominal] + [
-        (s, kind) for s in battery.collisions for kind in ("blind", "guarded")
+    training = battery.nominal[: battery.training]
+    jobs = [(s, "training") for s in training] + [
+        (s, "nominal") for s in battery.nominal[battery.training :]
     ]
+    jobs += [(s, kind) for s in battery.collisions for kind in ("blind", "guarded")]
+    entries: list[dict[str, Any]] = []
+    budget: EnergyBudget | None = None
     with Progress(disable=not progress) as bar:
         job = bar.add_task(f"battery {battery.name}", total=len(jobs))
         for scenario, kind in jobs:
-            config = scenario.sim_config(task, plan, model)
-            arrive = scenario.arrive_s(task)
-            ticks = None if arrive is None else round((arrive + battery.after_arrival_s) * 1000)
-            law = GuardedController(plan, task, budget, model, react=kind != "blind")
-            mcap = out / f"{scenario.name}.{kind}.mcap"
-            live = run_in_process(law, config, mcap, ticks=ticks, detectors=_live_detectors())
-            entries.append(
-                {
-                    "name": scenario.name,
-                    "kind": kind,
-                    "mcap": mcap.name,
-                    "seed": scenario.seed,
-                    "human": None if scenario.human is None else dict(scenario.human),
-                    "live_alarm_s": {
-                        k: None if v is None else v.time * 1e-9 for k, v in live.items()
-                    },
-                }
-            )
+            if kind != "training" and budget is None:
+                runs = [out / e["mcap"] for e in entries]
+                budget = _training_budget(task, plan, runs, out)
+            entries.append(_run(scenario, kind, battery, task, plan, model, budget, out))
             bar.advance(job)
     index = {"battery": battery.name, "training": battery.training, "runs": entries}
     (out / INDEX_FILE).write_text(json.dumps(index, indent=1), encoding="utf-8")
     return compare(out)
 
 
-def _load(
+def _run(
+    scenario: Scenario,
+    kind: str,
+    battery: Battery,
+    task: Task,
+    plan: Plan,
+    model: RobotModel,
+    budget: EnergyBudget | None,
     out: Path,
-) -> tuple[
-    dict[str, Any],
-    list[RunSignals],
-    list[RunSignals],
-    list[RunSignals],
-    list[tuple[RunSignals, Scenario]],
-]:
+) -> dict[str, Any]:
+    """One run of the battery, recorded; its index entry."""
+    config = scenario.sim_config(task, plan, model)
+    arrive = scenario.arrive_s(task)
+    ticks = None if arrive is None else round((arrive + battery.after_arrival_s) * 1000)
+    probe = None if kind != "guarded" or arrive is None else _probe(scenario, config, arrive)
+    law = GuardedController(plan, task, budget, model, react=kind == "guarded")
+    mcap = out / f"{scenario.name}.{kind}.mcap"
+    live = run_in_process(
+        law,
+        config,
+        mcap,
+        ticks=ticks,
+        pushes=() if probe is None else _pushes(probe),
+        detectors=_live_detectors(),
+    )
+    return {
+        "name": scenario.name,
+        "kind": kind,
+        "mcap": mcap.name,
+        "seed": scenario.seed,
+        "mismatch": dataclasses.asdict(config.mismatch),
+        "human": None if scenario.human is None else dict(scenario.human),
+        "probe": None if probe is None else probe.to_mapping(),
+        "live_alarm_s": {k: None if v is None else v.time * 1e-9 for k, v in live.items()},
+    }
+
+
+@dataclass(frozen=True)
+class _BatteryRuns:
+    """A battery directory's runs, read back: each collision's blind and guarded run with its
+    scenario and probe, and the live tanks' half-widths (the budget's)."""
+
+    name: str
+    training: list[RunSignals]
+    judged: list[RunSignals]
+    blind: list[tuple[RunSignals, Scenario]]
+    guarded: list[tuple[RunSignals, Scenario, ProbeRamp | None]]
+    tank_half_width: np.ndarray
+
+
+def _load(out: Path) -> _BatteryRuns:
     index_path = out / INDEX_FILE
     if not index_path.exists():
         raise ScenarioFileError(f"{out}: no {INDEX_FILE}: run `tankguard experiment` into it first")
     index = json.loads(index_path.read_text(encoding="utf-8"))
+    budget = load_budget(out / BUDGET_FILE)
     model = RobotModel()
-    nominal = [read_run(out / e["mcap"], model) for e in index["runs"] if e["kind"] == "nominal"]
-    blind = [read_run(out / e["mcap"], model) for e in index["runs"] if e["kind"] == "blind"]
-    guarded = []
+    runs: dict[str, list[Any]] = {"training": [], "nominal": [], "blind": [], "guarded": []}
     for e in index["runs"]:
-        if e["kind"] == "guarded":
-            scenario = scenario_from_mapping({"name": e["name"], "human": e["human"]}, e["name"])
-            guarded.append((read_run(out / e["mcap"], model), scenario))
-    training = int(index["training"])
-    return index, nominal[:training], nominal[training:], blind, guarded
+        run = read_run(out / e["mcap"], model)
+        if e["kind"] in ("training", "nominal"):
+            runs[e["kind"]].append(run)
+            continue
+        scenario = scenario_from_mapping({"name": e["name"], "human": e["human"]}, e["name"])
+        if e["kind"] == "blind":
+            runs["blind"].append((run, scenario))
+        else:
+            probe = None if e.get("probe") is None else ProbeRamp.from_mapping(e["probe"])
+            runs["guarded"].append((run, scenario, probe))
+    return _BatteryRuns(
+        name=index["battery"],
+        training=runs["training"],
+        judged=runs["nominal"],
+        blind=runs["blind"],
+        guarded=runs["guarded"],
+        tank_half_width=0.5 * (budget.upper.max(axis=0) - budget.lower.min(axis=0)),
+    )
+
+
+def _collision_row(
+    run: RunSignals, scenario: Scenario, results: Mapping[str, CollisionResult]
+) -> dict[str, Any]:
+    assert scenario.human is not None
+    human = scenario.human
+    region = region_model(human["region"])
+    return {
+        "name": scenario.name,
+        "region": human["region"],
+        "phase": human.get("phase"),
+        "constrained": bool(human["constrained"]),
+        "latency_ms": {name: r.latency_ms for name, r in results.items()},
+        "early_alarm": {name: r.early for name, r in results.items()},
+        "peak_force_n": round(float(run.contact_force.max()), 2) if run.contact_force.size else 0.0,
+        "force_limit_n": region.force_limit(constrained=bool(human["constrained"])),
+    }
 
 
 def compare(out: Path) -> dict[str, Any]:
-    """The detector table of a battery directory, recomputed offline from its MCAPs."""
-    index, training, judged, blind, guarded = _load(out)
-    rows = table(training, judged, blind)
-    outcomes = [_outcome(run, scenario) | {"name": scenario.name} for run, scenario in guarded]
+    """The detector table of a battery directory, recomputed offline from its MCAPs.
+
+    median_peak_force_n: the tanks', from the guarded runs (they react); the others', from the
+    blind runs, where only the robot's own reflex (at the task's thresholds) reacts."""
+    runs = _load(out)
+    blind = [run for run, _ in runs.blind]
+    rows = table(runs.training, runs.judged, blind)
+    collision_runs = [
+        _collision_row(run, scenario, results)
+        for (run, scenario), results in zip(
+            runs.blind, per_collision(runs.training, blind), strict=True
+        )
+    ]
+    outcomes = [
+        _outcome(run, scenario, probe) | {"name": scenario.name}
+        for run, scenario, probe in runs.guarded
+    ]
     peak_blind = (
-        float(np.median([r.contact_force.max() for r in blind if r.contact_force.size]))
-        if blind
-        else None
+        float(np.median([c["peak_force_n"] for c in collision_runs])) if collision_runs else None
     )
     peak_guarded = float(np.median([o["peak_force_n"] for o in outcomes])) if outcomes else None
     for name, row in rows.items():
         row["median_peak_force_n"] = peak_guarded if name == "tank" else peak_blind
     return {
-        "battery": index["battery"],
-        "nominal_training": len(training),
-        "nominal_judged": len(judged),
+        "battery": runs.name,
+        "nominal_training": len(runs.training),
+        "nominal_judged": len(runs.judged),
         "collisions": len(blind),
+        "tank_half_width_j": [round(float(x), 4) for x in runs.tank_half_width],
         "detectors": rows,
+        "collision_runs": collision_runs,
         "guarded_outcomes": outcomes,
     }
 
 
 def sweep_dir(out: Path) -> dict[str, Any]:
     """Each detector's ROC over a battery directory."""
-    _, training, judged, blind, _ = _load(out)
-    return sweep(training, training + judged, blind)
+    runs = _load(out)
+    blind = [run for run, _ in runs.blind]
+    return sweep(runs.training, runs.tank_half_width, runs.judged, blind)
 
 
 def _print(result: dict[str, Any], as_json: bool) -> None:

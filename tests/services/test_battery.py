@@ -1,0 +1,132 @@
+"""A small battery end to end: training runs calibrate the tanks, blind and guarded collision
+runs, the comparison recomputed offline from the MCAPs, the sweep, and the errors."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from tankguard.analysis.detector_study import first_alarm, read_run
+from tankguard.analysis.detector_table import TANK_FLOOR_J
+from tankguard.analysis.probe import ProbeRamp, force_to_move
+from tankguard.control.energy_budget import BudgetFileError, load_budget
+from tankguard.control.robot_model import RobotModel
+from tankguard.services.errors import ScenarioFileError
+from tankguard.services.experiment import BUDGET_FILE, INDEX_FILE, compare, run_battery, sweep_dir
+
+from .conftest import OptimisedPlan
+
+_BATTERY = """
+name = "small"
+after_arrival_s = 2.5
+[nominal]
+seeds = [100, 101]
+training = 1
+[[scenarios]]
+name = "chest_approach"
+seed = 210
+human = { region = "chest", constrained = true, speed = 0.0, phase = "approach", at = 0.8 }
+"""
+
+
+@pytest.fixture(scope="module")
+def battery(
+    tmp_path_factory: pytest.TempPathFactory, optimised_plan: OptimisedPlan
+) -> tuple[Path, dict[str, Any]]:
+    """The small battery, run once for the module (two task runs and one collision pair)."""
+    out = tmp_path_factory.mktemp("battery")
+    source = out / "small.toml"
+    source.write_text(_BATTERY, encoding="utf-8")
+    return out, run_battery(source, out / "runs", progress=False)
+
+
+def test_one_training_run_gives_the_tanks_the_floor_and_offline_equals_live(
+    battery: tuple[Path, dict[str, Any]],
+) -> None:
+    out, result = battery
+    runs = out / "runs"
+    index = json.loads((runs / INDEX_FILE).read_text(encoding="utf-8"))
+    assert [e["kind"] for e in index["runs"]] == ["training", "nominal", "blind", "guarded"]
+    # One training run has no spread: the bounds are the floor alone, E_TF -/+ 1 mJ.
+    budget = load_budget(runs / BUDGET_FILE)
+    np.testing.assert_allclose(0.5 * (budget.upper - budget.lower), TANK_FLOOR_J)
+    # Recomputed offline from the MCAPs, the comparison is the one the run printed.
+    assert compare(runs) == result
+    # The live tank detector's first alarm in the blind run is the offline one.
+    blind = next(e for e in index["runs"] if e["kind"] == "blind")
+    run = read_run(runs / blind["mcap"], RobotModel())
+    offline = first_alarm(run, "tank", np.zeros(7))
+    live = blind["live_alarm_s"]["tank"]
+    assert live is not None
+    assert offline is not None
+    assert live == pytest.approx(offline * 1e-9)
+    assert run.onset_ns is not None
+
+
+def test_the_tanks_detect_the_clamped_chest_and_the_arm_then_yields(
+    battery: tuple[Path, dict[str, Any]],
+) -> None:
+    _out, result = battery
+    (collision,) = result["collision_runs"]
+    assert collision["name"] == "chest_approach"
+    assert collision["early_alarm"]["tank"] is False
+    latency = collision["latency_ms"]["tank"]
+    assert latency is not None
+    assert 0.0 <= latency < 500.0
+    (outcome,) = result["guarded_outcomes"]
+    assert outcome["time_to_compliance_ms"] is not None
+    # Reacting, the tanks leave less force on the chest than the blind run's.
+    assert outcome["peak_force_n"] < collision["peak_force_n"]
+    # Compliant, the arm yields to the probe's first steps, far below its last one.
+    assert outcome["force_to_move_n"] is not None
+    assert outcome["force_to_move_n"] <= 0.25 * outcome["probe_max_n"]
+    rows = result["detectors"]
+    assert set(rows) == {"tank", "builtin_franka_ros", "builtin_tuned", "observer_tuned"}
+    for row in rows.values():
+        assert row["nominal_runs"] == 1
+
+
+def test_a_probe_that_never_moves_the_arm_gives_none(
+    battery: tuple[Path, dict[str, Any]],
+) -> None:
+    out, _ = battery
+    index = json.loads((out / "runs" / INDEX_FILE).read_text(encoding="utf-8"))
+    guarded = next(e for e in index["runs"] if e["kind"] == "guarded")
+    run = read_run(out / "runs" / guarded["mcap"], RobotModel())
+    probe = ProbeRamp.from_mapping(guarded["probe"])
+    assert force_to_move(run, probe) is not None
+    # A probe after the run's end, or one that no tick falls in, finds nothing.
+    late = ProbeRamp(start_s=60.0, direction=probe.direction)
+    assert force_to_move(run, late) is None
+
+
+def test_the_sweep_trades_false_alarms_for_detections(
+    battery: tuple[Path, dict[str, Any]],
+) -> None:
+    out, _ = battery
+    curves = sweep_dir(out / "runs")
+    assert set(curves) == {"tank", "builtin", "observer"}
+    for name, points in curves.items():
+        scales = [p["scale"] for p in points]
+        assert scales == sorted(scales), name
+        # Higher thresholds never alarm where lower ones did not: false alarms only fall.
+        rates = [p["false_positive_rate"] for p in points]
+        assert rates == sorted(rates, reverse=True), name
+
+
+def test_a_battery_directory_missing_its_index_or_budget_is_named(
+    battery: tuple[Path, dict[str, Any]], tmp_path: Path
+) -> None:
+    out, _ = battery
+    with pytest.raises(ScenarioFileError, match=r"no index\.json"):
+        compare(tmp_path)
+    copy = tmp_path / "copy"
+    shutil.copytree(out / "runs", copy)
+    (copy / BUDGET_FILE).unlink()
+    with pytest.raises(BudgetFileError, match=BUDGET_FILE):
+        compare(copy)
