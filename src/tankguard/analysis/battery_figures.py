@@ -1,0 +1,514 @@
+"""The figures of a battery's detector comparison (`tankguard compare DIR`), and a page of them.
+
+From compare's result and sweep's ROC curves: roc.png (each curve's false-positive rate against
+its detection rate), latency.png (each detector's latency per collision scenario, with misses and
+early alarms in a strip of their own above it), forces.png (the blind and the guarded run's peak
+contact force per scenario against the region's ISO/TS 15066 limit) and summary.png (detection
+and false-positive rate, median and max latency per detector). A figure whose data is absent (no
+curves, no collision runs) is not written: an empty plot would read as a result.
+
+The input is checked once, before anything is drawn: a malformed result raises
+BatteryFiguresError naming what is wrong and where, never a KeyError from inside a plot.
+"""
+
+from __future__ import annotations
+
+import html
+import math
+import numbers
+import os
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Final
+
+import matplotlib as mpl
+
+mpl.use("Agg")  # no display: files only; before pyplot is imported
+
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+
+from tankguard.analysis.run_figures import save
+
+__all__ = ["BatteryFiguresError", "write_battery_figures", "write_battery_page"]
+
+_DPI: Final = 90  # as the run figures'
+_TICK_PT: Final = 7.0
+_COLORS: Final = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown")
+_MARKERS: Final = ("o", "s", "D", "^", "v", "P")
+_LATENCY_HEADROOM: Final = 10.0
+"""The latency axis ends a decade above the largest latency: room for the legend."""
+_SLANT: Final = math.radians(40)  # the scenario labels' rotation
+_NEAR: Final = 0.08
+"""ROC points closer than this (in rates) share one label of their scales."""
+
+
+class BatteryFiguresError(ValueError):
+    """The comparison result or the curves are not of the shape compare and sweep produce."""
+
+
+@dataclass(frozen=True)
+class _Detector:
+    name: str
+    detection_rate: float | None
+    median_latency_ms: float | None
+    max_latency_ms: float | None
+    false_positives: int | None
+    nominal_runs: int | None
+    thresholds: tuple[float, ...]
+    median_peak_force_n: float | None
+
+    @property
+    def false_positive_rate(self) -> float | None:
+        if self.false_positives is None or not self.nominal_runs:
+            return None
+        return self.false_positives / self.nominal_runs
+
+
+@dataclass(frozen=True)
+class _Collision:
+    name: str
+    region: str | None
+    constrained: bool
+    latency_ms: Mapping[str, float | None]  # a detector absent here was not judged on the run
+    early_alarm: Mapping[str, bool]
+    peak_force_n: float | None
+    force_limit_n: float | None
+
+
+@dataclass(frozen=True)
+class _Outcome:
+    name: str
+    peak_force_n: float | None
+    force_limit_n: float | None
+
+
+@dataclass(frozen=True)
+class _RocPoint:
+    scale: float
+    false_positive_rate: float
+    detection_rate: float
+
+
+def _mapping(value: object, where: str) -> Mapping[str, Any]:
+    if not isinstance(value, Mapping):
+        raise BatteryFiguresError(f"{where}: expected a mapping, got {type(value).__name__}")
+    return value
+
+
+def _list(value: object, where: str) -> Sequence[Any]:
+    if isinstance(value, str | bytes) or not isinstance(value, Sequence):
+        raise BatteryFiguresError(f"{where}: expected a list, got {type(value).__name__}")
+    return value
+
+
+def _required(entry: Mapping[str, Any], key: str, where: str) -> Any:
+    if key not in entry:
+        raise BatteryFiguresError(f"{where}: no {key!r}")
+    return entry[key]
+
+
+def _text(value: object, where: str) -> str:
+    if not isinstance(value, str):
+        raise BatteryFiguresError(f"{where}: expected a string, got {value!r}")
+    return value
+
+
+def _float(value: object, where: str) -> float:
+    # numbers.Real takes numpy's scalars too (compare's dict may not have been through JSON);
+    # a bool is not a number here: a True latency is a bug upstream, not 1 ms.
+    if isinstance(value, bool | np.bool_) or not isinstance(value, numbers.Real):
+        raise BatteryFiguresError(f"{where}: expected a number, got {value!r}")
+    return float(value)
+
+
+def _number(entry: Mapping[str, Any], key: str, where: str) -> float | None:
+    """entry[key] as a float; None when absent or null."""
+    value = entry.get(key)
+    return None if value is None else _float(value, f"{where}[{key!r}]")
+
+
+def _count(entry: Mapping[str, Any], key: str, where: str) -> int | None:
+    value = _number(entry, key, where)
+    return None if value is None else int(value)
+
+
+def _flag(value: object, where: str) -> bool:
+    """A true or false; None (not known) as false: nothing to mark."""
+    if value is None:
+        return False
+    if not isinstance(value, bool | np.bool_):
+        raise BatteryFiguresError(f"{where}: expected true or false, got {value!r}")
+    return bool(value)
+
+
+def _detectors(result: object) -> list[_Detector]:
+    rows = _mapping(_required(_mapping(result, "result"), "detectors", "result"), "detectors")
+    detectors = []
+    for name, raw in rows.items():
+        where = f"detectors[{name!r}]"
+        row = _mapping(raw, where)
+        thresholds = _list(row.get("thresholds", ()), f"{where}['thresholds']")
+        detectors.append(
+            _Detector(
+                name=_text(name, "detectors"),
+                detection_rate=_number(row, "detection_rate", where),
+                median_latency_ms=_number(row, "median_latency_ms", where),
+                max_latency_ms=_number(row, "max_latency_ms", where),
+                false_positives=_count(row, "false_positives", where),
+                nominal_runs=_count(row, "nominal_runs", where),
+                thresholds=tuple(
+                    _float(x, f"{where}['thresholds'][{j}]") for j, x in enumerate(thresholds)
+                ),
+                median_peak_force_n=_number(row, "median_peak_force_n", where),
+            )
+        )
+    return detectors
+
+
+def _entries(result: Mapping[str, Any], key: str) -> list[tuple[str, Mapping[str, Any]]]:
+    """result[key]'s entries, each with where it came from ([] when the key is absent)."""
+    raws = _list(result.get(key, ()), key)
+    return [(f"{key}[{i}]", _mapping(raw, f"{key}[{i}]")) for i, raw in enumerate(raws)]
+
+
+def _collisions(result: Mapping[str, Any]) -> list[_Collision]:
+    collisions = []
+    for where, run in _entries(result, "collision_runs"):
+        latency = _mapping(run.get("latency_ms", {}), f"{where}['latency_ms']")
+        early = _mapping(run.get("early_alarm", {}), f"{where}['early_alarm']")
+        region = run.get("region")
+        collisions.append(
+            _Collision(
+                name=_text(_required(run, "name", where), f"{where}['name']"),
+                region=None if region is None else _text(region, f"{where}['region']"),
+                constrained=_flag(run.get("constrained", False), f"{where}['constrained']"),
+                latency_ms={k: _number(latency, k, f"{where}['latency_ms']") for k in latency},
+                early_alarm={
+                    k: _flag(v, f"{where}['early_alarm'][{k!r}]") for k, v in early.items()
+                },
+                peak_force_n=_number(run, "peak_force_n", where),
+                force_limit_n=_number(run, "force_limit_n", where),
+            )
+        )
+    return collisions
+
+
+def _outcomes(result: Mapping[str, Any]) -> list[_Outcome]:
+    return [
+        _Outcome(
+            name=_text(_required(run, "name", where), f"{where}['name']"),
+            peak_force_n=_number(run, "peak_force_n", where),
+            force_limit_n=_number(run, "force_limit_n", where),
+        )
+        for where, run in _entries(result, "guarded_outcomes")
+    ]
+
+
+def _curves(curves: object) -> dict[str, list[_RocPoint]]:
+    parsed = {}
+    for name, raws in _mapping(curves, "curves").items():
+        points = []
+        for i, raw in enumerate(_list(raws, f"curves[{name!r}]")):
+            where = f"curves[{name!r}][{i}]"
+            point = _mapping(raw, where)
+            points.append(
+                _RocPoint(
+                    *(
+                        _float(_required(point, key, where), f"{where}[{key!r}]")
+                        for key in ("scale", "false_positive_rate", "detection_rate")
+                    )
+                )
+            )
+        parsed[_text(name, "curves")] = points
+    return parsed
+
+
+def _style(k: int) -> tuple[str, str]:
+    """The k-th series' colour and marker."""
+    return _COLORS[k % len(_COLORS)], _MARKERS[k % len(_MARKERS)]
+
+
+def _margin(labels: Sequence[str], figure_in: float, *, slant: float = 1.0) -> float:
+    """The figure fraction a row or column of tick labels needs: fixed margins, because
+    tight_layout draws the figure once more to measure it. slant: the labels' extent into the
+    margin per unit of their length (the sine or cosine of their rotation)."""
+    char_in = 0.6 * _TICK_PT / 72  # an average glyph's width
+    longest = max((len(s) for s in labels), default=0)
+    return min(0.5, (0.25 + longest * char_in * slant) / figure_in)
+
+
+def _scenario_axis(
+    ax: Axes, labels: Sequence[str], size: tuple[float, float]
+) -> tuple[float, float]:
+    """The scenarios' labels under ax, slanted; the left and bottom figure fractions they need
+    (the first label reaches out left of the axes)."""
+    rotation = math.degrees(_SLANT)
+    ax.set_xticks(range(len(labels)), labels, rotation=rotation, ha="right", rotation_mode="anchor")
+    ax.tick_params(labelsize=_TICK_PT)
+    ax.set_xlim(-0.6, len(labels) - 0.4)
+    width, height = size
+    left = _margin(labels[:1], width, slant=math.cos(_SLANT))
+    return left, _margin(labels, height, slant=math.sin(_SLANT))
+
+
+def _scale_labels(points: Sequence[_RocPoint]) -> list[tuple[tuple[float, float], str]]:
+    """Where to write the points' scales, and what: one label for the points within _NEAR of
+    each other (neighbouring scales often land on one point: all detected, none false)."""
+    groups: list[tuple[tuple[float, float], list[float]]] = []
+    for p in points:
+        xy = (p.false_positive_rate, p.detection_rate)
+        near = next((g for g in groups if math.dist(g[0], xy) < _NEAR), None)
+        if near is None:
+            groups.append((xy, [p.scale]))
+        else:
+            near[1].append(p.scale)
+    return [
+        (xy, f"×{min(at):.2g}" if min(at) == max(at) else f"×{min(at):.2g}–{max(at):.2g}")
+        for xy, at in groups
+    ]
+
+
+def _roc_figure(curves: Mapping[str, Sequence[_RocPoint]]) -> Figure:
+    figure, ax = plt.subplots(figsize=(6.5, 6.0), dpi=_DPI)
+    ax.plot([0, 1], [0, 1], ":", color="0.6", lw=0.8, label="chance")
+    for k, (name, points) in enumerate(curves.items()):
+        color, marker = _style(k)
+        fpr = [p.false_positive_rate for p in points]
+        rate = [p.detection_rate for p in points]
+        ax.plot(fpr, rate, "-", marker=marker, color=color, lw=1.0, ms=4, label=name)
+        # Offset per curve: curves that share a point do not print over each other.
+        for xy, text in _scale_labels(points):
+            ax.annotate(
+                text,
+                xy,
+                xytext=(4, 3 - 8 * k),
+                textcoords="offset points",
+                fontsize=6,
+                color=color,
+                alpha=0.75,
+            )
+    ax.set_xlim(-0.03, 1.03)
+    ax.set_ylim(-0.03, 1.03)
+    ax.set_aspect("equal")
+    ax.set_xlabel("false-positive rate (nominal runs)")
+    ax.set_ylabel("detection rate (collision runs)")
+    ax.set_title("ROC: thresholds scaled from the tuned ones", fontsize=10)
+    ax.legend(fontsize=7, loc="lower right")
+    ax.grid(True, lw=0.3)
+    figure.subplots_adjust(left=0.1, right=0.97, top=0.94, bottom=0.09)
+    return figure
+
+
+def _nan(value: float | None) -> float:
+    """None as NaN, which matplotlib leaves out of a line: one plot call for a whole series."""
+    return math.nan if value is None else value
+
+
+def _latency_figure(detectors: Sequence[str], runs: Sequence[_Collision]) -> Figure:
+    width, height = max(7.0, 1.5 + 0.55 * len(runs)), 5.5
+    figure, (flags, ax) = plt.subplots(
+        2, 1, sharex=True, figsize=(width, height), dpi=_DPI, height_ratios=(1, 5)
+    )
+    step = 0.8 / max(len(detectors), 1)
+    for k, name in enumerate(detectors):
+        color, marker = _style(k)
+        x = np.arange(len(runs)) + (k - (len(detectors) - 1) / 2) * step
+        latency = [_nan(r.latency_ms.get(name)) for r in runs]
+        # Missed: judged (the key is there) and not found; early: alarmed before the contact.
+        missed = [name in r.latency_ms and r.latency_ms[name] is None for r in runs]
+        early = [r.early_alarm.get(name, False) for r in runs]
+        ax.plot(x, latency, marker, color=color, ms=5, ls="none", label=name)
+        flags.plot(x[missed], np.ones(sum(missed)), "x", color=color, ms=6, mew=1.5)
+        flags.plot(x[early], np.zeros(sum(early)), "v", color=color, ms=5, mfc="none")
+    # symlog: an alarm on the onset tick (0 ms) stays on the axis (log above 1 ms), and the
+    # axis starts a little below 0 so that its marker shows whole.
+    ax.set_yscale("symlog", linthresh=1.0)
+    found = [v for r in runs for n in detectors if (v := r.latency_ms.get(n)) is not None]
+    ax.set_ylim(-0.5, _LATENCY_HEADROOM * max(max(found, default=10.0), 1.0))
+    ax.set_ylabel("detection latency [ms]")
+    ax.grid(True, lw=0.3)
+    ax.legend(fontsize=7, ncol=min(len(detectors), 5), loc="upper left")
+    left, bottom = _scenario_axis(ax, [r.name for r in runs], (width, height))
+    flags.set_yticks([0, 1], ["early alarm", "missed"])
+    flags.set_ylim(-0.6, 1.6)
+    flags.tick_params(labelsize=_TICK_PT)
+    flags.grid(True, axis="x", lw=0.3)
+    flags.set_title("Detection latency per collision scenario (blind runs)", fontsize=10)
+    left = max(left, _margin(["early alarm"], width))
+    figure.subplots_adjust(left=left, right=0.98, top=0.94, bottom=bottom, hspace=0.08)
+    return figure
+
+
+def _forces_label(name: str, run: _Collision | None) -> str:
+    """The scenario and what sets its limit: the body region, and whether it was clamped."""
+    if run is None or run.region is None:
+        return name
+    return f"{name} ({run.region}{', constrained' if run.constrained else ''})"
+
+
+def _forces_figure(runs: Sequence[_Collision], outcomes: Sequence[_Outcome]) -> Figure:
+    blind = {r.name: r for r in runs}
+    guarded = {o.name: o for o in outcomes}
+    names = list(dict.fromkeys([*blind, *guarded]))  # the collision runs' order, then the rest
+    before = [_nan(blind[n].peak_force_n if n in blind else None) for n in names]
+    after = [_nan(guarded[n].peak_force_n if n in guarded else None) for n in names]
+    # One region, one limit: the guarded run's where the blind run lacks it.
+    limits = [
+        _nan(next((s[n].force_limit_n for s in (guarded, blind) if n in s), None)) for n in names
+    ]
+    labels = [_forces_label(n, blind.get(n)) for n in names]
+    width, height = max(7.0, 1.5 + 0.55 * len(names)), 5.0
+    figure, ax = plt.subplots(figsize=(width, height), dpi=_DPI)
+    x = np.arange(len(names))
+    ax.vlines(x, before, after, color="0.75", lw=1.0)
+    ax.plot(x, before, "o", color="0.45", ms=6, ls="none", label="blind run (no reaction)")
+    ax.plot(x, after, "D", color="tab:blue", ms=6, ls="none", label="guarded run (tanks react)")
+    ax.plot(x, limits, "_", color="black", ms=16, mew=2, ls="none", label="ISO/TS 15066 limit")
+    # A fifth above the highest point: the legend's row, clear of the data.
+    ax.set_ylim(0.0, 1.2 * float(np.nanmax([*before, *after, *limits])))
+    ax.set_ylabel("peak contact force [N]")
+    ax.set_title("Peak contact force per collision scenario", fontsize=10)
+    ax.grid(True, axis="y", lw=0.3)
+    ax.legend(fontsize=7, ncol=3, loc="upper left")
+    left, bottom = _scenario_axis(ax, labels, (width, height))
+    figure.subplots_adjust(left=max(left, 0.08), right=0.98, top=0.93, bottom=bottom)
+    return figure
+
+
+def _bars(ax: Axes, values: Sequence[float | None], offset: float, **style: Any) -> None:
+    """One horizontal bar a detector at its row + offset, "n/a" where the value is None (an
+    absent bar would read as 0)."""
+    y = np.arange(len(values)) + offset
+    ax.barh(y, [_nan(v) for v in values], **style)
+    for yi, v in zip(y, values, strict=True):
+        if v is None:
+            ax.text(0, yi, " n/a", va="center", fontsize=_TICK_PT, color="0.4")
+
+
+def _summary_figure(detectors: Sequence[_Detector]) -> Figure:
+    names = [d.name for d in detectors]
+    width, height = 10.0, max(3.0, 1.2 + 0.45 * len(names))
+    figure, (rates, latency) = plt.subplots(1, 2, sharey=True, figsize=(width, height), dpi=_DPI)
+    detected = [d.detection_rate for d in detectors]
+    false = [d.false_positive_rate for d in detectors]
+    _bars(rates, detected, -0.2, height=0.38, color="tab:blue", label="detection rate")
+    _bars(rates, false, 0.2, height=0.38, color="tab:red", label="false-positive rate")
+    rates.set_xlim(0.0, 1.0)
+    rates.set_xlabel("rate")
+    median = [d.median_latency_ms for d in detectors]
+    _bars(latency, median, 0.0, height=0.5, color="tab:green", label="median")
+    highest = [_nan(d.max_latency_ms) for d in detectors]
+    latency.plot(highest, range(len(names)), "|", color="black", ms=12, mew=2, label="max")
+    latency.set_xlim(left=0.0)
+    latency.set_xlabel("detection latency [ms]")
+    rates.set_yticks(range(len(names)), names)
+    rates.invert_yaxis()  # the table's order, top to bottom
+    for ax in (rates, latency):
+        ax.legend(fontsize=7, loc="lower right")
+        ax.tick_params(labelsize=_TICK_PT)
+        ax.grid(True, axis="x", lw=0.3)
+    figure.suptitle("Detectors: rates and latency", fontsize=10)
+    left = _margin(names, width)
+    top, bottom = 1 - 0.35 / height, 0.55 / height
+    figure.subplots_adjust(left=left, right=0.98, top=top, bottom=bottom, wspace=0.08)
+    return figure
+
+
+def write_battery_figures(
+    result: Mapping[str, Any], curves: Mapping[str, Sequence[Mapping[str, float]]], out_dir: Path
+) -> list[Path]:
+    """roc.png, latency.png, forces.png and summary.png into out_dir (created if missing), those
+    that have data; their paths. BatteryFiguresError, before anything is written, if result or
+    curves is not of compare's and sweep's shape."""
+    detectors = _detectors(result)
+    runs = _collisions(result)
+    outcomes = _outcomes(result)
+    roc = _curves(curves)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths = []
+    if any(roc.values()):
+        paths.append(save(_roc_figure(roc), out_dir / "roc.png"))
+    if runs and detectors:
+        figure = _latency_figure([d.name for d in detectors], runs)
+        paths.append(save(figure, out_dir / "latency.png"))
+    forces = [r.peak_force_n for r in runs] + [o.peak_force_n for o in outcomes]
+    if any(f is not None for f in forces):
+        paths.append(save(_forces_figure(runs, outcomes), out_dir / "forces.png"))
+    if detectors:
+        paths.append(save(_summary_figure(detectors), out_dir / "summary.png"))
+    return paths
+
+
+_COLUMNS: Final = (
+    "detector",
+    "detected",
+    "median latency [ms]",
+    "max latency [ms]",
+    "false positives",
+    "median peak force [N]",
+    "thresholds",
+)
+_COUNTS: Final = (
+    ("nominal_training", "nominal training runs"),
+    ("nominal_judged", "judged nominal runs"),
+    ("collisions", "collision runs"),
+)
+
+
+def _cell(value: float | None, form: str = "{:.1f}") -> str:
+    return "–" if value is None else form.format(value)
+
+
+def _tr(cells: Sequence[str], tag: str = "td") -> str:
+    """A table row; its first cell a header (the row's name)."""
+    first, *rest = (html.escape(c) for c in cells)
+    return f"<tr><th>{first}</th>{''.join(f'<{tag}>{c}</{tag}>' for c in rest)}</tr>"
+
+
+def _detector_row(d: _Detector) -> str:
+    false = "–" if d.false_positives is None else f"{d.false_positives}/{d.nominal_runs or '?'}"
+    thresholds = " ".join(f"{t:g}" for t in d.thresholds)
+    return _tr(
+        [
+            d.name,
+            _cell(d.detection_rate, "{:.0%}"),
+            _cell(d.median_latency_ms),
+            _cell(d.max_latency_ms),
+            false,
+            _cell(d.median_peak_force_n),
+            thresholds,
+        ]
+    )
+
+
+def write_battery_page(result: Mapping[str, Any], figures: Sequence[Path], out_dir: Path) -> Path:
+    """index.html in out_dir (created if missing): the battery's detector table and the figures,
+    linked relative to out_dir so that the directory moves as one. Its path."""
+    detectors = _detectors(result)
+    battery = html.escape(_text(result.get("battery", "?"), "result['battery']"))
+    counts = ", ".join(
+        f"{'?' if (n := _count(result, key, 'result')) is None else n} {words}"
+        for key, words in _COUNTS
+    )
+    table = _tr(_COLUMNS, "th") + "".join(_detector_row(d) for d in detectors)
+    images = "".join(
+        f'<figure><img src="{html.escape(Path(os.path.relpath(p, out_dir)).as_posix())}" '
+        f'alt="{html.escape(p.stem)}"></figure>'
+        for p in figures
+    )
+    page = (
+        "<!DOCTYPE html><html><head><meta charset='utf-8'>"
+        f"<title>tankguard compare: {battery}</title>"
+        "<style>body{font-family:sans-serif;max-width:1100px;margin:auto}"
+        "th,td{text-align:left;padding-right:1em}img{max-width:100%}</style></head><body>"
+        f"<h1>Battery {battery}</h1><p>{html.escape(counts)}.</p>"
+        f"<h2>Detectors</h2><table>{table}</table>{images}</body></html>"
+    )
+    out_dir.mkdir(parents=True, exist_ok=True)
+    index = out_dir / "index.html"
+    index.write_text(page, encoding="utf-8")
+    return index
