@@ -7,11 +7,13 @@ import tomllib
 
 import pytest
 
+from tankguard.protocol.body_regions import BodyRegion
 from tankguard.protocol.environment import PegInHole
 from tankguard.protocol.robot import DEFAULT_LOWER_TORQUE_THRESHOLDS, Q_START
 from tankguard.sim_robot import (
     DEFAULT_PROFILE,
     IDEAL_PROFILE,
+    HumanContact,
     MismatchProfile,
     SimConfig,
     SimConfigError,
@@ -145,3 +147,75 @@ def test_world_from_toml_and_its_table() -> None:
 def test_invalid_worlds_are_named(values: dict[str, object], message: str) -> None:
     with pytest.raises(SimConfigError, match=message):
         SimConfig.from_mapping(values)
+
+
+_HUMAN = {
+    "region": "chest",
+    "position": [0.45, 0.05, 0.4],
+    "direction": [0.3, -0.2, 0.7],
+    "arrive_s": 2.0,
+    "appear_s": 1.2,
+    "constrained": True,
+}
+
+
+def _toml_values(value: object) -> bool:
+    """Only what TOML can hold (no None, no tuples, no enums): tables, arrays and scalars."""
+    if isinstance(value, dict):
+        return all(isinstance(k, str) and _toml_values(v) for k, v in value.items())
+    if isinstance(value, list):
+        return all(_toml_values(v) for v in value)
+    return type(value) in (bool, int, float, str)
+
+
+def test_human_from_a_table() -> None:
+    config = SimConfig.from_mapping({"human": _HUMAN})
+    assert config.human == HumanContact(
+        BodyRegion.CHEST, (0.45, 0.05, 0.4), (0.3, -0.2, 0.7), 2.0, 1.2, constrained=True
+    )
+    assert config.human.speed == 0.0
+    assert SimConfig.from_mapping({"human": False}).human is None
+
+
+@pytest.mark.parametrize(
+    "config",
+    [
+        SimConfig(),
+        SimConfig(
+            seed=7,
+            mismatch=dataclasses.replace(DEFAULT_PROFILE, payload_mass=0.2, payload_com=(0, 0, 1)),
+            world=PegInHole(peg_radius=0.012),
+            human=SimConfig.from_mapping({"human": _HUMAN}).human,
+        ),
+        SimConfig(mismatch=IDEAL_PROFILE, table=None, lowpass_cutoff_hz=None, floor=False),
+        SimConfig(
+            human=HumanContact(BodyRegion.HAND, (0.3, 0.0, 0.5), (0, -1, 0), 0.5, 0.1, speed=0.3)
+        ),
+    ],
+)
+def test_to_mapping_is_a_toml_table_that_reads_back_equal(config: SimConfig) -> None:
+    table = config.to_mapping()
+    assert _toml_values(table)
+    assert SimConfig.from_mapping(table) == config
+
+
+@pytest.mark.parametrize(
+    ("human", "message"),
+    [
+        ({**_HUMAN, "regio": "chest"}, r"unknown HumanContact keys \['regio'\]; valid keys: re"),
+        ({"region": "chest"}, r"HumanContact needs the keys \['position', 'direction', 'arr"),
+        ({**_HUMAN, "region": "elbow"}, "HumanContact.region: unknown body region 'elbow'"),
+        ({**_HUMAN, "position": [0.4, 0.0]}, "HumanContact.position must have 3 entries"),
+        ({**_HUMAN, "direction": ["x", 0, 0]}, "HumanContact.direction must be 3 numbers"),
+        ({**_HUMAN, "direction": [0, 0, 0]}, "HumanContact.direction must not be zero"),
+        ({**_HUMAN, "arrive_s": "soon"}, "HumanContact.arrive_s must be a finite number >= 0"),
+        ({**_HUMAN, "appear_s": 3.0}, r"appear_s \(3.0\) must not be after arrive_s"),
+        ({**_HUMAN, "speed": True}, "HumanContact.speed must be a finite number >= 0"),
+        ({**_HUMAN, "constrained": "yes"}, "HumanContact.constrained must be a bool"),
+        ({**_HUMAN, "speed": 0.2}, "a constrained body part stands still"),
+        ("chest", "SimConfig.human must be a HumanContact or None"),
+    ],
+)
+def test_invalid_humans_are_named(human: object, message: str) -> None:
+    with pytest.raises(SimConfigError, match=message):
+        SimConfig.from_mapping({"human": human})

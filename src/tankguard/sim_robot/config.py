@@ -2,7 +2,9 @@
 
 Defaults live here and only here. ``SimConfig.from_mapping`` takes the plain dict a TOML file
 gives (lists for vectors, a profile name or a table of values for the mismatch, a bool or a
-table for the table and for the world) and rejects unknown keys with the list of valid ones.
+table for the table and for the world, a table for the human) and rejects unknown keys with the
+list of valid ones; ``SimConfig.to_mapping`` is its inverse, e.g. a scenario's sim written into
+a robot-server's TOML.
 """
 
 from __future__ import annotations
@@ -11,6 +13,7 @@ import dataclasses
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from enum import Enum
 from typing import Any, Final
 
 import numpy as np
@@ -196,8 +199,9 @@ class SimConfig:
             push is held against rather than damped through [s].
         world: the peg-in-hole world (stand, peg, block with the hole, spring plate), built from
             the protocol's PegInHole as the task file's [environment]; None for none.
-        human: a human body part entering the scene (sim_robot.human); None for none. Built
-            from a scenario file (services.scenario), not from the robot-server's TOML.
+        human: a human body part entering the scene (sim_robot.human); None for none. Placed
+            by a scenario file (services.scenario); in the robot-server's TOML a table of
+            HumanContact's fields.
     """
 
     seed: int = 0
@@ -320,7 +324,8 @@ class SimConfig:
         mismatch may be a profile name ("default", "ideal") or a table of MismatchProfile
         fields with an optional "profile" base; table may be a bool or a table of Table fields;
         world may be a bool (true: the default PegInHole) or a table of PegInHole fields, as
-        the task file's [environment].
+        the task file's [environment]; human a table of HumanContact fields (region by name).
+        TOML has no None: false stands for it (table, world, human and the cutoffs).
         """
         if not isinstance(mapping, Mapping):
             raise SimConfigError(f"SimConfig needs a mapping, got {type(mapping).__name__}")
@@ -336,7 +341,55 @@ class SimConfig:
             values["table"] = _table_from(values["table"])
         if "world" in values:
             values["world"] = _world_from(values["world"])
+        if "human" in values:
+            values["human"] = _human_from(values["human"])
+        for name in ("lowpass_cutoff_hz", "observer_cutoff_hz"):
+            if values.get(name) is False:
+                values[name] = None
         return cls(**values)
+
+    def to_mapping(self) -> dict[str, object]:
+        """The TOML-able table from_mapping reads back to an equal SimConfig: every field, the
+        nested ones as tables, vectors as lists, None as false."""
+        return {
+            f.name: False if getattr(self, f.name) is None else _plain(getattr(self, f.name))
+            for f in dataclasses.fields(self)
+        }
+
+
+def _plain(value: object) -> object:
+    """value with dataclasses as dicts, tuples as lists and enums as their values."""
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return {f.name: _plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
+    if isinstance(value, tuple):
+        return [_plain(v) for v in value]
+    if isinstance(value, Enum):
+        return value.value
+    return value
+
+
+def _fields_from(cls: type[Any], owner: str, mapping: Mapping[str, object]) -> object:
+    """A dataclass from a TOML table: unknown and missing keys named."""
+    fields = dataclasses.fields(cls)
+    _reject_unknown(owner, mapping, tuple(f.name for f in fields))
+    missing = [
+        f.name
+        for f in fields
+        if f.default is dataclasses.MISSING
+        and f.default_factory is dataclasses.MISSING
+        and f.name not in mapping
+    ]
+    if missing:
+        raise SimConfigError(f"{owner} needs the keys {missing}")
+    return cls(**mapping)
+
+
+def _human_from(value: object) -> object:
+    if value is False or value is None:
+        return None
+    if isinstance(value, Mapping):
+        return _fields_from(HumanContact, "HumanContact", value)
+    return value  # __post_init__ names the valid types
 
 
 def _world_from(value: object) -> object:
@@ -377,10 +430,5 @@ def _table_from(value: object) -> object:
     if value is False or value is None:
         return None
     if isinstance(value, Mapping):
-        valid = tuple(f.name for f in dataclasses.fields(Table))
-        _reject_unknown("Table", value, valid)
-        try:
-            return Table(**value)
-        except TypeError as exc:  # pragma: no cover - unknown keys were rejected above
-            raise SimConfigError(str(exc)) from exc
+        return _fields_from(Table, "Table", value)
     return value  # __post_init__ names the valid types

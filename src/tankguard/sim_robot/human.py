@@ -41,6 +41,7 @@ from tankguard.protocol.messages import SimHumanTruth
 from tankguard.protocol.robot import CONTROL_PERIOD_NS, Vector
 from tankguard.sim_robot.contact_bits import HUMAN_CONAFFINITY, HUMAN_CONTYPE
 from tankguard.sim_robot.errors import SimConfigError
+from tankguard.sim_robot.validation import finite_vector
 
 __all__ = [
     "HUMAN_PAD_MASS",
@@ -93,18 +94,25 @@ class HumanContact:
             raise SimConfigError(f"HumanContact.region: {exc}") from None
         object.__setattr__(self, "region", region)
         for name in ("position", "direction"):
-            value = np.asarray(getattr(self, name), dtype=np.float64)
-            if value.shape != (3,) or not np.isfinite(value).all():
-                raise SimConfigError(f"HumanContact.{name} must be 3 finite numbers")
+            value = finite_vector(f"HumanContact.{name}", getattr(self, name), 3, SimConfigError)
             object.__setattr__(self, name, tuple(float(v) for v in value))
         norm = math.sqrt(sum(v * v for v in self.direction))
         if norm < 1e-9:
             raise SimConfigError("HumanContact.direction must not be zero")
-        object.__setattr__(self, "direction", tuple(v / norm for v in self.direction))
+        # A unit vector (to rounding) is kept as it is, so that a contact written out (a
+        # robot-server's TOML) reads back equal: normalising again can move it by an ulp.
+        if abs(norm - 1.0) > 1e-12:
+            object.__setattr__(self, "direction", tuple(v / norm for v in self.direction))
         for name in ("arrive_s", "appear_s", "speed"):
             value = getattr(self, name)
-            if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0.0):
+            if isinstance(value, bool) or not (
+                isinstance(value, int | float) and math.isfinite(value) and value >= 0.0
+            ):
                 raise SimConfigError(f"HumanContact.{name} must be a finite number >= 0")
+        if not isinstance(self.constrained, bool):
+            raise SimConfigError(
+                f"HumanContact.constrained must be a bool, got {self.constrained!r}"
+            )
         if self.appear_s > self.arrive_s:
             raise SimConfigError(
                 f"HumanContact.appear_s ({self.appear_s}) must not be after arrive_s "
