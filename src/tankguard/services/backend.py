@@ -12,6 +12,7 @@ from tankguard.protocol.messages import (
     GripperState,
     RobotState,
     SimGroundTruth,
+    SimHumanTruth,
     SimWorldTruth,
     TorqueCommand,
 )
@@ -97,6 +98,10 @@ class GroundTruthSource(Protocol):
 
     def world_truth(self) -> SimWorldTruth | None:
         """The true state of the task's world, None when the scene has none."""
+        ...
+
+    def human_truth(self) -> SimHumanTruth | None:
+        """The truth about the human body part, None when the scene has none."""
         ...
 
 

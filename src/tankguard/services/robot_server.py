@@ -33,6 +33,7 @@ from tankguard.protocol.messages import (
     CommandError,
     RobotState,
     SimGroundTruth,
+    SimHumanTruth,
     SimWorldTruth,
     TorqueCommand,
 )
@@ -229,6 +230,7 @@ class RobotServer:
         self._errors = TypedPublisher(session, keys.command_error, CommandError, realtime=False)
         self._truth: TypedPublisher | None = None
         self._world: TypedPublisher | None = None
+        self._human: TypedPublisher | None = None
         self._truth_source: GroundTruthSource | None = None
         if isinstance(backend, GroundTruthSource):
             # Sent at once like the state ("realtime"): batched, they would wake zenoh's
@@ -239,6 +241,9 @@ class RobotServer:
             )
             self._world = TypedPublisher(
                 session, keys.sim_world_truth, SimWorldTruth, realtime=True
+            )
+            self._human = TypedPublisher(
+                session, keys.sim_human_truth, SimHumanTruth, realtime=True
             )
         hand = backend.hand
         self._gripper = (
@@ -327,10 +332,13 @@ class RobotServer:
             return
         with self._lock:
             truth, world = source.ground_truth(), source.world_truth()
+            human = source.human_truth()
         if self._truth is not None:
             self._truth.put(truth)
         if world is not None and self._world is not None:
             self._world.put(world)
+        if human is not None and self._human is not None:
+            self._human.put(human)
 
     def _await_services(self) -> None:
         runtime = self._runtime

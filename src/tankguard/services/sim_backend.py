@@ -11,6 +11,7 @@ from tankguard.protocol.messages import (
     GripperState,
     RobotState,
     SimGroundTruth,
+    SimHumanTruth,
     SimWorldTruth,
     TorqueCommand,
 )
@@ -63,7 +64,8 @@ class SimHand:
 
 
 class SimBackend:
-    """SimRobot as a RobotBackend and a GroundTruthSource; its hand and world when it has them."""
+    """SimRobot as a RobotBackend and a GroundTruthSource; its hand, world and human when it has
+    them."""
 
     def __init__(self, config: SimConfig) -> None:
         self.robot = SimRobot(config)
@@ -112,3 +114,8 @@ class SimBackend:
             peg_quat_wxyz=np.asarray(truth.peg_quaternion),
             peg_in_tcp=np.asarray(truth.peg_in_tcp),
         )
+
+    def human_truth(self) -> SimHumanTruth | None:
+        """The human body part's truth of the current tick, if the scene has one (None before
+        the first tick too: it is measured by the step)."""
+        return self.robot.human_truth()
