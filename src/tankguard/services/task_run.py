@@ -1,8 +1,9 @@
 """`tankguard run`: one task end to end over the services, then the verdict from its recording.
 
-The robot-server builds the task's world (its [environment]) in the sim, the controller runs
-the chosen task law, the recorder records; the run lasts the task's phases. The verdict comes
-from the sim's truth and the robot's flags in the MCAP (analysis.task_report).
+The robot-server builds the task's world (its [environment]) in the sim, or a given sim (a
+scenario's: its mismatch, a human), the controller runs the chosen task law, the recorder
+records; the run lasts the task's phases, or a given number of ticks. The verdict comes from
+the sim's truth and the robot's flags in the MCAP (analysis.task_report).
 """
 
 from __future__ import annotations
@@ -24,8 +25,9 @@ from tankguard.services.config_file import dump_toml
 from tankguard.services.controller import CONTROL_LAWS
 from tankguard.services.errors import LaunchError, ServiceConfigError
 from tankguard.services.planning import plan_task
+from tankguard.sim_robot import SimConfig
 
-__all__ = ["TaskRunConfig", "run_guarded", "run_task"]
+__all__ = ["TaskRunConfig", "record_task", "run_guarded", "run_task"]
 
 _PLAN_LAWS = frozenset({"plan", "guarded", "monitor"})
 
@@ -34,7 +36,9 @@ _PLAN_LAWS = frozenset({"plan", "guarded", "monitor"})
 class TaskRunConfig:
     """controller: a task law of CONTROL_LAWS; task: the task file (None: the shipped one);
     plan, budget: the plan and energy budget files of the plan laws (plan, guarded, monitor;
-    plan None: the task's plan, made first if it is not cached)."""
+    plan None: the task's plan, made first if it is not cached); seed: the sim's noise seed;
+    sim: the robot-server's sim beyond the seed (its seed is replaced by seed; None: the
+    defaults with the task's world); ticks: the run's length (None: the task's duration)."""
 
     controller: str = "baseline"
     task: Path | None = None
@@ -43,20 +47,31 @@ class TaskRunConfig:
     endpoint: str = DEFAULT_ENDPOINT
     plan: Path | None = None
     budget: Path | None = None
+    sim: SimConfig | None = None
+    ticks: int | None = None
 
     def __post_init__(self) -> None:
         if self.controller not in CONTROL_LAWS or self.controller == "hold":
             valid = sorted(set(CONTROL_LAWS) - {"hold"})
             raise ServiceConfigError(f"--controller {self.controller!r}: valid are {valid}")
+        ticks = self.ticks
+        if ticks is not None and (
+            isinstance(ticks, bool) or not isinstance(ticks, int) or ticks < 1
+        ):
+            raise ServiceConfigError(f"ticks must be an int >= 1 or None, got {ticks!r}")
 
 
 def run_task(config: TaskRunConfig) -> TaskReport:
     """Run the task over the three services and judge the recording."""
+    record_task(config)
+    return task_report(config.output)
+
+
+def record_task(config: TaskRunConfig) -> None:
+    """Run the task over the three services into config.output; LaunchError if the stack did
+    not run to its end."""
     task = default_task() if config.task is None else load_task(config.task)
-    world = {
-        key: list(value) if isinstance(value, tuple) else value
-        for key, value in dataclasses.asdict(task.environment).items()
-    }
+    sim = SimConfig(world=task.environment) if config.sim is None else config.sim
     controller: dict[str, object] = {"law": config.controller}
     if config.controller in _PLAN_LAWS and config.plan is None:
         config = dataclasses.replace(config, plan=plan_task(task).path)  # planned once, cached
@@ -69,14 +84,14 @@ def run_task(config: TaskRunConfig) -> TaskReport:
         stack_toml.write_text(
             dump_toml(
                 {
-                    "robot_server.sim": {"seed": config.seed, "world": world},
+                    "robot_server.sim": dataclasses.replace(sim, seed=config.seed).to_mapping(),
                     "controller": controller,
                 }
             ),
             encoding="utf-8",
         )
         stack = launcher.StackConfig(
-            ticks=round(task.duration * 1000),
+            ticks=round(task.duration * 1000) if config.ticks is None else config.ticks,
             output=config.output,
             endpoint=config.endpoint,
             config_file=stack_toml,
@@ -84,7 +99,6 @@ def run_task(config: TaskRunConfig) -> TaskReport:
         )
         if launcher.main(stack) != 0:
             raise LaunchError("the task's stack did not run to its end (see above)")
-    return task_report(config.output)
 
 
 def run_guarded(config: TaskRunConfig) -> tuple[TaskReport, GuardReport]:
