@@ -1,0 +1,85 @@
+"""A battery's blind collision run over the real services gives the detector study its run."""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tankguard.analysis.calibration import calibrate
+from tankguard.analysis.detector_study import first_alarm, read_run
+from tankguard.control.energy_budget import save_budget
+from tankguard.control.guarded import GuardedController
+from tankguard.control.plan import load_plan
+from tankguard.control.robot_model import RobotModel
+from tankguard.control.task import default_task
+from tankguard.protocol.transport import free_loopback_endpoint
+from tankguard.services.battery_services import run_over_services
+from tankguard.services.config_file import dump_toml
+from tankguard.services.errors import ServiceConfigError
+from tankguard.services.in_process import run_in_process
+from tankguard.services.scenario import scenario_from_mapping
+from tankguard.sim_robot import SimConfig
+
+from .conftest import OptimisedPlan
+
+_CHEST = {
+    "name": "chest",
+    "seed": 4,
+    "human": {"region": "chest", "constrained": True, "phase": "approach", "at": 0.5},
+}
+_AFTER_ARRIVAL_S = 1.0
+
+
+def test_a_blind_chest_collision_over_the_services_has_its_onset_and_signals(
+    tmp_path: Path, optimised_plan: OptimisedPlan
+) -> None:
+    model = RobotModel()
+    task = default_task(model=model)
+    plan = load_plan(optimised_plan.path, task_hash=task.content_hash)
+    calibration = tmp_path / "calibration.mcap"
+    monitor = GuardedController(plan, task, None, model, react=False)
+    run_in_process(monitor, SimConfig(seed=0, world=task.environment), calibration)
+    budget = tmp_path / "budget.npz"
+    save_budget(calibrate([calibration], plan, initial_energy=task.controller.e_tf), budget)
+    scenario = scenario_from_mapping(_CHEST, "chest")
+    sim = scenario.sim_config(task, plan, model)
+    assert sim.human is not None
+    # What the robot-server reads: the scenario's sim through TOML text, unchanged.
+    text = dump_toml({"sim": sim.to_mapping()})
+    assert SimConfig.from_mapping(tomllib.loads(text)["sim"]) == sim
+    arrive = scenario.arrive_s(task)
+    assert arrive is not None
+    output = tmp_path / "chest.blind.mcap"
+    run_over_services(
+        sim,
+        "monitor",
+        plan=optimised_plan.path,
+        budget=budget,
+        ticks=round((arrive + _AFTER_ARRIVAL_S) * 1000),
+        output=output,
+        endpoint=free_loopback_endpoint(),
+    )
+    run = read_run(output, model)
+    assert run.onset_ns is not None
+    assert run.onset_ns < arrive * 1e9 + 0.1e9  # the TCP meets the chest about when planned
+    assert run.contact_force.max() > 10.0
+    ticks = run.time_ns.size
+    for name in ("tank", "builtin", "observer"):
+        assert run.signals[name].shape[0] == ticks, name
+        assert np.isfinite(run.signals[name]).all(), name
+    tank = first_alarm(run, "tank", np.zeros(7))
+    assert tank is not None
+    assert tank >= run.onset_ns
+    # The monitoring controller's own detection (its SafetyEvent) is the offline tank alarm.
+    assert run.detected_ns == tank
+    assert run.compliant_ns is None  # blind: nothing reacts
+
+
+def test_a_law_that_is_not_the_batterys_is_refused_by_name(tmp_path: Path) -> None:
+    with pytest.raises(ServiceConfigError, match=r"battery law 'plan': valid are \['monitor'"):
+        run_over_services(
+            SimConfig(), "plan", plan=tmp_path / "p.npz", budget=None, ticks=10, output=tmp_path
+        )
