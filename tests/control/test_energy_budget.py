@@ -63,13 +63,33 @@ def test_one_run_is_put_back_bin_by_bin_and_its_bounds_are_the_margin() -> None:
     assert budget.index(10**12) == plan.q.shape[0] - 1
 
 
-def test_the_runs_scatter_widens_the_bounds() -> None:
+def test_the_runs_scatter_widens_the_bounds_along_the_task() -> None:
     plan = _plan()
-    budget = build_budget([_run(plan, 1), _run(plan, 2)], plan, initial_energy=0.65, margin=0.05)
-    spread = np.array(budget.metadata["spread_j"])
-    assert np.all(spread > 0.0)
-    np.testing.assert_allclose(budget.upper[0] - 0.65, 0.05 + spread)
-    np.testing.assert_allclose(0.65 - budget.lower[0], 0.05 + spread)
+    runs = [_run(plan, 1), _run(plan, 2), _run(plan, 3)]
+    # Each run's tank replayed against the averaged power, worked out here on its own.
+    binned = [build_budget([r], plan, initial_energy=0.65).power for r in runs]
+    mean = np.mean(binned, axis=0)
+    excursion = np.max([np.abs(np.cumsum((mean - b) * plan.dt_s, axis=0)) for b in binned], axis=0)
+    constant = build_budget(
+        runs, plan, initial_energy=0.65, margin=0.05, spread_factor=1.5, spread_window_s=None
+    )
+    np.testing.assert_allclose(
+        constant.upper - 0.65, np.broadcast_to(0.05 + 1.5 * excursion.max(axis=0), excursion.shape)
+    )
+    np.testing.assert_allclose(0.65 - constant.lower, constant.upper - 0.65)
+    tube = build_budget(runs, plan, initial_energy=0.65, margin=0.05, spread_window_s=0.2)
+    half_width = tube.upper - 0.65
+    reach = 10  # 0.1 s either side on the 10 ms grid
+    for i in (0, 7, 50, plan.q.shape[0] - 1):
+        window = excursion[max(i - reach, 0) : i + reach + 1].max(axis=0)
+        np.testing.assert_allclose(half_width[i], 0.05 + window)
+    # A random walk's scatter grows: the tube is narrower at the start than at the end.
+    assert np.all(half_width[0] < half_width[-1])
+    assert np.all(half_width <= constant.upper - 0.65 + 1e-12)
+    with pytest.raises(CalibrationError, match="spread window"):
+        build_budget(runs, plan, initial_energy=0.65, spread_window_s=0.0)
+    with pytest.raises(CalibrationError, match="spread factor"):
+        build_budget(runs, plan, initial_energy=0.65, spread_factor=0.5)
 
 
 def test_runs_that_cannot_calibrate_are_refused_by_name() -> None:

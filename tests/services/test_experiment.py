@@ -77,9 +77,8 @@ def test_live_and_offline_detection_of_a_human_collision_agree(
     observer = live["observer"]
     assert observer is not None
     assert observer.time >= run.onset_ns
-    # The tanks' deviation at the bounds' half-widths is the tank detector itself.
-    half_width = 0.5 * (budget.upper[0] - budget.lower[0])
-    deviation = first_alarm(run, "tank_deviation", half_width)
+    # The tanks' deviation at one half-width of their bounds is the tank detector itself.
+    deviation = first_alarm(run, "tank_deviation", np.ones(7))
     assert deviation == first_alarm(run, "tank", thresholds["tank"])
     # Reacting, the controller's own detection is the tank detector's alarm, live and offline.
     guarded = run_in_process(

@@ -136,16 +136,14 @@ def per_collision(
 
 def sweep(
     training: Sequence[RunSignals],
-    tank_half_width: Vector,
     judged: Sequence[RunSignals],
     collisions: Sequence[RunSignals],
     scales: Sequence[float] = tuple(np.geomspace(0.25, 4.0, 13)),
 ) -> dict[str, list[dict[str, float]]]:
-    """Each detector's ROC: thresholds = scale x tuned (the tanks: on their deviation from the
-    bounds' middle, at scale x the live bounds' half-widths: bounds of other widths), the
-    false-positive rate on the judged nominal runs against the detection rate."""
+    """Each detector's ROC: thresholds = scale x tuned (the tanks: bounds scale x as wide as the
+    live ones), the false-positive rate on the judged nominal runs against the detection rate."""
     bases = {
-        "tank": ("tank_deviation", tank_half_width),
+        "tank": ("tank_deviation", np.ones(NUM_JOINTS)),
         "builtin": ("builtin", tuned_thresholds(training, "builtin")),
         "observer": ("observer", tuned_thresholds(training, "observer")),
     }

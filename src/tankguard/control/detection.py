@@ -11,10 +11,10 @@ The three detectors of the thesis's comparison:
 
 - TankSignal: how far each joint's tank is outside its bounds, max(lower - H, H - upper) [J],
   threshold 0: the controller's own detection (GuardedController decides exactly this).
-- TankDeviation: how far each tank has strayed from the middle of its bounds [J]. At thresholds
-  equal to the bounds' half-widths it alarms exactly when TankSignal does; at other thresholds it
-  is the tank detector with bounds of another width (a budget of another margin), which offline
-  on a blind run (the tanks never react, so the bounds change nothing else) is exact.
+- TankDeviation: how far each tank has strayed from the middle of its bounds, in half-widths of
+  them [-]. At threshold 1 it alarms exactly when TankSignal does; at threshold s it is the tank
+  detector with bounds s times as wide (a budget of another margin), which offline on a blind
+  run (the tanks never react, so the bounds change nothing else) is exact.
 - ExternalTorqueSignal: |tau_ext_hat_filtered| [N m] and |O_F_ext_hat_K| [N, N m], the robot's
   own estimate: with franka_ros's thresholds it is the FCI's built-in detector (its
   joint_collision / cartesian_collision flags), at other thresholds its recomputation.
@@ -94,8 +94,8 @@ class TankSignal:
 
 
 class TankDeviation:
-    """|H - (lower + upper) / 2| per tank [J]; no TankState, decoupled or unbounded (a run
-    without a budget): nothing to detect."""
+    """|H - (lower + upper) / 2| / ((upper - lower) / 2) per tank [-]; no TankState, decoupled
+    or unbounded (a run without a budget): nothing to detect."""
 
     channels: Final = NUM_JOINTS
 
@@ -105,7 +105,9 @@ class TankDeviation:
     def signals(self, state: RobotState, tanks: TankState | None) -> Vector:
         if tanks is None or not tanks.coupled or not np.isfinite(tanks.upper).all():
             return self._none
-        deviation: Vector = np.abs(tanks.energy - 0.5 * (tanks.lower + tanks.upper))
+        deviation: Vector = np.abs(2.0 * tanks.energy - tanks.lower - tanks.upper) / (
+            tanks.upper - tanks.lower
+        )
         return deviation
 
 

@@ -11,11 +11,14 @@ tau_TB dq* nor the joint-torque sensor's tau_J dq (which also carries gravity an
   averaged over the calibration runs; binned tick by tick, weighted by each tick's step, so
   that injecting it over a bin's ticks puts back exactly what a calibration run drew there.
 - lower, upper: each tank's bounds [J] per grid sample, E_TF -/+ (margin + spread_factor x
-  spread_j), constant along the task as in the thesis (Fig. 11); spread_j is the largest
-  excursion a calibration run's tank makes when replayed against the averaged power (0 for a
-  single run). One run: the margin alone stands for the scatter it cannot show (0.1 J). Several
-  runs: their scatter sets the bounds, as a threshold detector is tuned on nominal runs (e.g.
-  1.1 x the spread and a 1 mJ floor, analysis.detector_table).
+  spread_j(t)); spread_j(t) is the largest excursion a calibration run's tank makes when
+  replayed against the averaged power, within spread_window_s of t (None: over the whole task,
+  constant bounds as in the thesis's Fig. 11). A tank's scatter grows along the task (friction
+  and noise accumulate), so a tube that follows it is tight where the runs agree, early in the
+  task, and the window absorbs a run's timing against the others'. One run: no spread, and the
+  margin alone stands for the scatter it cannot show (0.1 J). Several runs: their scatter sets
+  the bounds, as a threshold detector is tuned on nominal runs (e.g. 1.1 x the spread and a
+  1 mJ floor, analysis.detector_table).
 - initial_energy: H_j(0) = E_TF [J] (eq. 30).
 - plan_hash and task_hash: the plan and the task it was calibrated for; a guarded run refuses
   a budget of another plan or task (BudgetMismatchError).
@@ -56,6 +59,8 @@ __all__ = [
 BUDGET_FORMAT_VERSION: Final = 1
 DEFAULT_MARGIN_J: Final = 0.1
 """[J] the bounds' half-width beyond the calibration runs' spread (see the module docstring)."""
+DEFAULT_SPREAD_WINDOW_S: Final = 0.5
+"""[s] the spread at t is the largest within this window around t (see the module docstring)."""
 
 _ARRAYS: Final = ("power", "lower", "upper", "initial_energy")
 
@@ -166,6 +171,7 @@ def build_budget(
     initial_energy: float,
     margin: float = DEFAULT_MARGIN_J,
     spread_factor: float = 1.0,
+    spread_window_s: float | None = DEFAULT_SPREAD_WINDOW_S,
     metadata: dict[str, Any] | None = None,
 ) -> EnergyBudget:
     """The budget of a plan from its calibration runs (module docstring: how bounds are set)."""
@@ -175,6 +181,8 @@ def build_budget(
         raise CalibrationError(f"the margin must be finite and >= 0 J, got {margin}")
     if not (np.isfinite(spread_factor) and spread_factor >= 1.0):
         raise CalibrationError(f"the spread factor must be finite and >= 1, got {spread_factor}")
+    if spread_window_s is not None and not (np.isfinite(spread_window_s) and spread_window_s > 0):
+        raise CalibrationError(f"the spread window must be > 0 s or None, got {spread_window_s}")
     samples = plan.q.shape[0]
     dt_ns = round(plan.dt_s * 1e9)
     duration_ns = round(plan.duration_s * 1e9)
@@ -195,33 +203,46 @@ def build_budget(
         powers.append(_binned_power(run, dt_ns, samples))
     power = np.mean(powers, axis=0)
     # How far each run's tank would stray with the averaged injection: the runs' own scatter.
-    spread = np.max(
-        [np.max(np.abs(np.cumsum((power - p) * plan.dt_s, axis=0)), axis=0) for p in powers],
-        axis=0,
-    )
-    half_width = margin + spread_factor * spread
+    excursion = np.max([np.abs(np.cumsum((power - p) * plan.dt_s, axis=0)) for p in powers], axis=0)
+    if spread_window_s is None:
+        spread = np.broadcast_to(excursion.max(axis=0), excursion.shape)
+    else:
+        spread = _running_max(excursion, round(0.5 * spread_window_s / plan.dt_s))
+    half_width = margin + spread_factor * spread  # (samples, 7)
     energy = np.full(NUM_JOINTS, initial_energy)
     if np.any(half_width >= energy):
+        widest = half_width.max(axis=0)
         raise CalibrationError(
-            f"bounds of E_TF -/+ {np.round(half_width, 3).tolist()} J would reach an empty tank "
+            f"bounds of E_TF -/+ {np.round(widest, 3).tolist()} J would reach an empty tank "
             f"(E_TF = {initial_energy} J): lower the margin or raise e_tf"
         )
     facts = {
         "runs": len(runs),
         "margin_j": margin,
         "spread_factor": spread_factor,
-        "spread_j": spread.tolist(),
+        "spread_window_s": spread_window_s,
+        "max_spread_j": spread.max(axis=0).tolist(),
     }
     return EnergyBudget(
         plan_hash=plan_content_hash(plan),
         task_hash=plan.task_hash,
         dt_s=plan.dt_s,
         power=power,
-        lower=np.tile(energy - half_width, (samples, 1)),
-        upper=np.tile(energy + half_width, (samples, 1)),
+        lower=energy - half_width,
+        upper=energy + half_width,
         initial_energy=energy,
         metadata={**facts, **(metadata or {})},
     )
+
+
+def _running_max(values: Vector, reach: int) -> Vector:
+    """Per column, the largest value within reach samples either side (edges: what there is)."""
+    if reach <= 0:
+        return values.copy()
+    padded = np.pad(values, ((reach, reach), (0, 0)), mode="edge")
+    windows = np.lib.stride_tricks.sliding_window_view(padded, 2 * reach + 1, axis=0)
+    result: Vector = windows.max(axis=-1)
+    return result
 
 
 def save_budget(budget: EnergyBudget, path: Path) -> None:
