@@ -55,8 +55,14 @@ def test_one_training_run_gives_the_tanks_the_floor_and_offline_equals_live(
     # One training run has no spread: the bounds are the floor alone, E_TF -/+ 1 mJ.
     budget = load_budget(runs / BUDGET_FILE)
     np.testing.assert_allclose(0.5 * (budget.upper - budget.lower), TANK_FLOOR_J)
+    assert result["tank_half_width_j"]["max"] == [TANK_FLOOR_J] * 7
     # Recomputed offline from the MCAPs, the comparison is the one the run printed.
-    assert compare(runs) == result
+    assert compare(runs) == {key: value for key, value in result.items() if key != "page"}
+    page = Path(result["page"])
+    assert page.is_file()
+    for figure in ("roc.png", "latency.png", "forces.png", "summary.png"):
+        assert (page.parent / figure).stat().st_size > 1000, figure
+        assert figure in page.read_text(encoding="utf-8"), figure
     # The live tank detector's first alarm in the blind run is the offline one.
     blind = next(e for e in index["runs"] if e["kind"] == "blind")
     run = read_run(runs / blind["mcap"], RobotModel())
@@ -130,3 +136,23 @@ def test_a_battery_directory_missing_its_index_or_budget_is_named(
     (copy / BUDGET_FILE).unlink()
     with pytest.raises(BudgetFileError, match=BUDGET_FILE):
         compare(copy)
+
+
+def test_the_battery_runs_over_the_services_too(
+    tmp_path: Path, optimised_plan: OptimisedPlan
+) -> None:
+    source = tmp_path / "small.toml"
+    source.write_text(_BATTERY, encoding="utf-8")
+    result = run_battery(source, tmp_path / "runs", progress=False, services=True)
+    index = json.loads((tmp_path / "runs" / INDEX_FILE).read_text(encoding="utf-8"))
+    blind = next(e for e in index["runs"] if e["kind"] == "blind")
+    # Over the services, the live alarm is the controller's own detection, recorded.
+    (collision,) = result["collision_runs"]
+    latency = collision["latency_ms"]["tank"]
+    assert latency is not None
+    run = read_run(tmp_path / "runs" / blind["mcap"], RobotModel())
+    assert run.onset_ns is not None
+    assert blind["live_alarm_s"]["tank"] == pytest.approx(run.onset_ns * 1e-9 + latency * 1e-3)
+    (outcome,) = result["guarded_outcomes"]
+    assert outcome["time_to_compliance_ms"] is not None
+    assert outcome["force_to_move_n"] is None  # the probe is sim-only, in one process

@@ -12,7 +12,8 @@ A battery file (TOML)::
     name = "chest_transfer"
     ...
 
-The runs are in one process (services.in_process) and the plan is the task's (cached). Every
+The runs are in one process (services.in_process), or with --services each over the services
+(services.battery_services); the plan is the task's (cached). Every
 detector is tuned on the same nominal training runs: they run monitor-only (the tanks log the
 power drawn, nothing reacts), the tanks' budget is calibrated on them (bounds: TANK_FLOOR_J +
 TUNING_MARGIN x their spread, analysis.detector_table), the other detectors' thresholds are
@@ -39,6 +40,7 @@ from rich.console import Console
 from rich.progress import Progress
 from rich.table import Table
 
+from tankguard.analysis.battery_figures import write_battery_figures, write_battery_page
 from tankguard.analysis.calibration import calibrate
 from tankguard.analysis.detector_study import RunSignals, read_run
 from tankguard.analysis.detector_table import (
@@ -62,16 +64,26 @@ from tankguard.control.plan import Plan, load_plan
 from tankguard.control.robot_model import RobotModel
 from tankguard.control.task import Task, default_task
 from tankguard.protocol.body_regions import region_model
+from tankguard.services.battery_services import run_over_services
 from tankguard.services.errors import ScenarioFileError
 from tankguard.services.in_process import Push, run_in_process
 from tankguard.services.planning import plan_task
 from tankguard.services.scenario import Scenario, scenario_from_mapping
 from tankguard.sim_robot import SimConfig
 
-__all__ = ["Battery", "add_parsers", "compare", "load_battery", "run_battery", "sweep_dir"]
+__all__ = [
+    "Battery",
+    "add_parsers",
+    "compare",
+    "load_battery",
+    "report_battery",
+    "run_battery",
+    "sweep_dir",
+]
 
 INDEX_FILE: Final = "index.json"
 BUDGET_FILE: Final = "budget.npz"
+FIGURES_DIR: Final = "figures"
 PROBE_AFTER_ARRIVAL_S: Final = 1.0
 """[s] the probe begins this long after the part is due: past the reaction of a detection
 within the goal's latency and the drain's settling."""
@@ -203,13 +215,32 @@ def _outcome(run: RunSignals, scenario: Scenario, probe: ProbeRamp | None) -> di
     }
 
 
-def run_battery(path: Path, out: Path, *, progress: bool = True) -> dict[str, Any]:
-    """Run a battery into out (one MCAP a run, the budget, index.json); its comparison."""
+@dataclass(frozen=True)
+class _Context:
+    """What every run of a battery shares."""
+
+    battery: Battery
+    task: Task
+    plan: Plan
+    plan_path: Path
+    model: RobotModel
+    out: Path
+    services: bool
+
+
+def run_battery(
+    path: Path, out: Path, *, progress: bool = True, services: bool = False
+) -> dict[str, Any]:
+    """Run a battery into out (one MCAP a run, the budget, index.json); its report_battery.
+    services: each run over the services (robot-server, controller, recorder on zenoh) rather
+    than in one process; the probe after a collision is sim-only and in-process only."""
     battery = load_battery(path)
     out.mkdir(parents=True, exist_ok=True)
     model = RobotModel()
     task = default_task(model=model)
-    plan = load_plan(plan_task(task).path, task_hash=task.content_hash)
+    plan_path = plan_task(task).path
+    plan = load_plan(plan_path, task_hash=task.content_hash)
+    context = _Context(battery, task, plan, plan_path, model, out, services)
     training = battery.nominal[: battery.training]
     jobs = [(s, "training") for s in training] + [
         (s, "nominal") for s in battery.nominal[battery.training :]
@@ -223,38 +254,50 @@ def run_battery(path: Path, out: Path, *, progress: bool = True) -> dict[str, An
             if kind != "training" and budget is None:
                 runs = [out / e["mcap"] for e in entries]
                 budget = _training_budget(task, plan, runs, out)
-            entries.append(_run(scenario, kind, battery, task, plan, model, budget, out))
+            entries.append(_run(context, scenario, kind, budget))
             bar.advance(job)
     index = {"battery": battery.name, "training": battery.training, "runs": entries}
     (out / INDEX_FILE).write_text(json.dumps(index, indent=1), encoding="utf-8")
-    return compare(out)
+    return report_battery(out)
 
 
 def _run(
-    scenario: Scenario,
-    kind: str,
-    battery: Battery,
-    task: Task,
-    plan: Plan,
-    model: RobotModel,
-    budget: EnergyBudget | None,
-    out: Path,
+    context: _Context, scenario: Scenario, kind: str, budget: EnergyBudget | None
 ) -> dict[str, Any]:
     """One run of the battery, recorded; its index entry."""
+    task, plan, model = context.task, context.plan, context.model
     config = scenario.sim_config(task, plan, model)
     arrive = scenario.arrive_s(task)
-    ticks = None if arrive is None else round((arrive + battery.after_arrival_s) * 1000)
-    probe = None if kind != "guarded" or arrive is None else _probe(scenario, config, arrive)
-    law = GuardedController(plan, task, budget, model, react=kind == "guarded")
-    mcap = out / f"{scenario.name}.{kind}.mcap"
-    live = run_in_process(
-        law,
-        config,
-        mcap,
-        ticks=ticks,
-        pushes=() if probe is None else _pushes(probe),
-        detectors=_live_detectors(),
+    ticks = (
+        round(task.duration * 1000)
+        if arrive is None
+        else round((arrive + context.battery.after_arrival_s) * 1000)
     )
+    mcap = context.out / f"{scenario.name}.{kind}.mcap"
+    probe = None
+    if context.services:
+        run_over_services(
+            config,
+            "guarded" if kind == "guarded" else "monitor",
+            plan=context.plan_path,
+            budget=None if budget is None else context.out / BUDGET_FILE,
+            ticks=ticks,
+            output=mcap,
+        )
+        live = _recorded_alarms(read_run(mcap, model))
+    else:
+        if kind == "guarded" and arrive is not None:
+            probe = _probe(scenario, config, arrive)
+        law = GuardedController(plan, task, budget, model, react=kind == "guarded")
+        detections = run_in_process(
+            law,
+            config,
+            mcap,
+            ticks=ticks,
+            pushes=() if probe is None else _pushes(probe),
+            detectors=_live_detectors(),
+        )
+        live = {k: None if v is None else v.time for k, v in detections.items()}
     return {
         "name": scenario.name,
         "kind": kind,
@@ -263,21 +306,30 @@ def _run(
         "mismatch": dataclasses.asdict(config.mismatch),
         "human": None if scenario.human is None else dict(scenario.human),
         "probe": None if probe is None else probe.to_mapping(),
-        "live_alarm_s": {k: None if v is None else v.time * 1e-9 for k, v in live.items()},
+        "live_alarm_s": {k: None if v is None else v * 1e-9 for k, v in live.items()},
+    }
+
+
+def _recorded_alarms(run: RunSignals) -> dict[str, int | None]:
+    """[ns] what the services raised live: the controller's detection, the robot's own flags."""
+    flagged = np.flatnonzero(run.fci_collision)
+    return {
+        "tank": run.detected_ns,
+        "builtin_franka_ros": int(run.time_ns[flagged[0]]) if flagged.size else None,
     }
 
 
 @dataclass(frozen=True)
 class _BatteryRuns:
     """A battery directory's runs, read back: each collision's blind and guarded run with its
-    scenario and probe, and the live tanks' half-widths (the budget's)."""
+    scenario and probe, and the live tanks' budget."""
 
     name: str
     training: list[RunSignals]
     judged: list[RunSignals]
     blind: list[tuple[RunSignals, Scenario]]
     guarded: list[tuple[RunSignals, Scenario, ProbeRamp | None]]
-    tank_half_width: np.ndarray
+    budget: EnergyBudget
 
 
 def _load(out: Path) -> _BatteryRuns:
@@ -305,7 +357,7 @@ def _load(out: Path) -> _BatteryRuns:
         judged=runs["nominal"],
         blind=runs["blind"],
         guarded=runs["guarded"],
-        tank_half_width=0.5 * (budget.upper.max(axis=0) - budget.lower.min(axis=0)),
+        budget=budget,
     )
 
 
@@ -332,7 +384,20 @@ def compare(out: Path) -> dict[str, Any]:
 
     median_peak_force_n: the tanks', from the guarded runs (they react); the others', from the
     blind runs, where only the robot's own reflex (at the task's thresholds) reacts."""
+    return _comparison(_load(out))
+
+
+def report_battery(out: Path) -> dict[str, Any]:
+    """compare's table, and its figures and page in out/FIGURES_DIR ("page": the page's path)."""
     runs = _load(out)
+    result = _comparison(runs)
+    figures = out / FIGURES_DIR
+    paths = write_battery_figures(result, _sweep_runs(runs), figures)
+    return result | {"page": str(write_battery_page(result, paths, figures))}
+
+
+def _comparison(runs: _BatteryRuns) -> dict[str, Any]:
+    half_width = 0.5 * (runs.budget.upper - runs.budget.lower)
     blind = [run for run, _ in runs.blind]
     rows = table(runs.training, runs.judged, blind)
     collision_runs = [
@@ -356,7 +421,10 @@ def compare(out: Path) -> dict[str, Any]:
         "nominal_training": len(runs.training),
         "nominal_judged": len(runs.judged),
         "collisions": len(blind),
-        "tank_half_width_j": [round(float(x), 4) for x in runs.tank_half_width],
+        "tank_half_width_j": {
+            "min": [round(float(x), 4) for x in half_width.min(axis=0)],
+            "max": [round(float(x), 4) for x in half_width.max(axis=0)],
+        },
         "detectors": rows,
         "collision_runs": collision_runs,
         "guarded_outcomes": outcomes,
@@ -365,9 +433,12 @@ def compare(out: Path) -> dict[str, Any]:
 
 def sweep_dir(out: Path) -> dict[str, Any]:
     """Each detector's ROC over a battery directory."""
-    runs = _load(out)
+    return _sweep_runs(_load(out))
+
+
+def _sweep_runs(runs: _BatteryRuns) -> dict[str, Any]:
     blind = [run for run, _ in runs.blind]
-    return sweep(runs.training, runs.tank_half_width, runs.judged, blind)
+    return sweep(runs.training, runs.judged, blind)
 
 
 def _print(result: dict[str, Any], as_json: bool) -> None:
@@ -388,15 +459,18 @@ def _print(result: dict[str, Any], as_json: bool) -> None:
             str(row["median_peak_force_n"]),
         )
     Console().print(view)
+    if "page" in result:
+        print(f"figures and table: {result['page']}")
 
 
 def _experiment(args: argparse.Namespace) -> int:
-    _print(run_battery(args.battery, args.output, progress=not args.json), args.json)
+    result = run_battery(args.battery, args.output, progress=not args.json, services=args.services)
+    _print(result, args.json)
     return 0
 
 
 def _compare(args: argparse.Namespace) -> int:
-    _print(compare(args.dir), args.json)
+    _print(report_battery(args.dir), args.json)
     return 0
 
 
@@ -410,9 +484,16 @@ def add_parsers(sub: Any) -> None:
     p = sub.add_parser("experiment", help="run a battery of nominal and collision scenarios")
     p.add_argument("battery", type=Path)
     p.add_argument("--output", "-o", type=Path, default=Path("recordings/battery"))
+    p.add_argument(
+        "--services",
+        action="store_true",
+        help="each run over the services on zenoh, not in one process (slower; no probe)",
+    )
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
     p.set_defaults(run=_experiment)
-    p = sub.add_parser("compare", help="the detector table of a battery directory")
+    p = sub.add_parser(
+        "compare", help="the detector table of a battery directory, its figures and page"
+    )
     p.add_argument("dir", type=Path)
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
     p.set_defaults(run=_compare)
