@@ -7,8 +7,9 @@ no re-run. Sim truth (SimHumanTruth) is read only to judge: the contact onset, t
 body part, the energy transferred.
 
 Detector names: "tank" (the controller's tanks against their bounds), "tank_deviation" (the
-tanks' distance from the middle of their bounds in half-widths: bounds of other widths), "builtin" (the FCI's
-estimate; franka_ros's thresholds or tuned ones), "observer" (the momentum observer).
+tanks' distance from the middle of their bounds in half-widths: bounds of other widths),
+"builtin" (the FCI's estimate; franka_ros's thresholds or tuned ones), "observer" (the momentum
+observer).
 """
 
 from __future__ import annotations

@@ -20,7 +20,7 @@ react.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Final
 
@@ -33,6 +33,7 @@ from tankguard.protocol.robot import NUM_JOINTS, Vector
 __all__ = [
     "DETECTION_WINDOW_NS",
     "TANK_FLOOR_J",
+    "TUNED_SOURCES",
     "TUNING_MARGIN",
     "CollisionResult",
     "DetectorRow",
@@ -41,6 +42,7 @@ __all__ = [
     "per_collision",
     "sweep",
     "table",
+    "tune",
     "tuned_thresholds",
 ]
 
@@ -50,6 +52,7 @@ TANK_FLOOR_J: Final = 0.001
 the sensors' noise alone gives a tank over the 30 s task."""
 DETECTION_WINDOW_NS: Final = 2_000_000_000
 _TANK_ZERO: Final = np.zeros(NUM_JOINTS)
+TUNED_SOURCES: Final = ("builtin", "observer")
 
 
 @dataclass(frozen=True)
@@ -68,13 +71,18 @@ def tuned_thresholds(training: Sequence[RunSignals], source: str) -> Vector:
     return tuned
 
 
-def detector_rows(training: Sequence[RunSignals]) -> list[DetectorRow]:
-    """The table's rows, tuned on the training runs (the tanks: through their bounds)."""
+def tune(training: Sequence[RunSignals]) -> dict[str, Vector]:
+    """The tuned thresholds of the threshold detectors (TUNED_SOURCES) on the training runs."""
+    return {source: tuned_thresholds(training, source) for source in TUNED_SOURCES}
+
+
+def detector_rows(tuned: Mapping[str, Vector]) -> list[DetectorRow]:
+    """The table's rows at tune's thresholds (the tanks: tuned through their bounds)."""
     return [
         DetectorRow("tank", "tank", _TANK_ZERO),
         DetectorRow("builtin_franka_ros", "builtin", FRANKA_ROS_THRESHOLDS),
-        DetectorRow("builtin_tuned", "builtin", tuned_thresholds(training, "builtin")),
-        DetectorRow("observer_tuned", "observer", tuned_thresholds(training, "observer")),
+        DetectorRow("builtin_tuned", "builtin", np.asarray(tuned["builtin"])),
+        DetectorRow("observer_tuned", "observer", np.asarray(tuned["observer"])),
     ]
 
 
@@ -119,23 +127,22 @@ def _summary(
 
 
 def table(
-    training: Sequence[RunSignals], judged: Sequence[RunSignals], collisions: Sequence[RunSignals]
+    rows: Sequence[DetectorRow], judged: Sequence[RunSignals], collisions: Sequence[RunSignals]
 ) -> dict[str, dict[str, Any]]:
     """Per detector row: detection_rate, median/max latency [ms], false positives on judged,
     early alarms on the collision runs."""
-    return {row.name: _summary(row, judged, collisions) for row in detector_rows(training)}
+    return {row.name: _summary(row, judged, collisions) for row in rows}
 
 
 def per_collision(
-    training: Sequence[RunSignals], collisions: Sequence[RunSignals]
+    rows: Sequence[DetectorRow], collisions: Sequence[RunSignals]
 ) -> list[dict[str, CollisionResult]]:
     """Each collision run's result by detector row."""
-    rows = detector_rows(training)
     return [{row.name: collision_result(run, row) for row in rows} for run in collisions]
 
 
 def sweep(
-    training: Sequence[RunSignals],
+    tuned: Mapping[str, Vector],
     judged: Sequence[RunSignals],
     collisions: Sequence[RunSignals],
     scales: Sequence[float] = tuple(np.geomspace(0.25, 4.0, 13)),
@@ -144,8 +151,8 @@ def sweep(
     live ones), the false-positive rate on the judged nominal runs against the detection rate."""
     bases = {
         "tank": ("tank_deviation", np.ones(NUM_JOINTS)),
-        "builtin": ("builtin", tuned_thresholds(training, "builtin")),
-        "observer": ("observer", tuned_thresholds(training, "observer")),
+        "builtin": ("builtin", np.asarray(tuned["builtin"])),
+        "observer": ("observer", np.asarray(tuned["observer"])),
     }
     curves: dict[str, list[dict[str, float]]] = {}
     for name, (source, base) in bases.items():

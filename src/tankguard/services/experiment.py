@@ -47,9 +47,11 @@ from tankguard.analysis.detector_table import (
     TANK_FLOOR_J,
     TUNING_MARGIN,
     CollisionResult,
+    detector_rows,
     per_collision,
     sweep,
     table,
+    tune,
 )
 from tankguard.analysis.probe import ProbeRamp, force_to_move
 from tankguard.control.detection import (
@@ -399,11 +401,12 @@ def report_battery(out: Path) -> dict[str, Any]:
 def _comparison(runs: _BatteryRuns) -> dict[str, Any]:
     half_width = 0.5 * (runs.budget.upper - runs.budget.lower)
     blind = [run for run, _ in runs.blind]
-    rows = table(runs.training, runs.judged, blind)
+    detectors = detector_rows(tune(runs.training))
+    rows = table(detectors, runs.judged, blind)
     collision_runs = [
         _collision_row(run, scenario, results)
         for (run, scenario), results in zip(
-            runs.blind, per_collision(runs.training, blind), strict=True
+            runs.blind, per_collision(detectors, blind), strict=True
         )
     ]
     outcomes = [
@@ -438,7 +441,7 @@ def sweep_dir(out: Path) -> dict[str, Any]:
 
 def _sweep_runs(runs: _BatteryRuns) -> dict[str, Any]:
     blind = [run for run, _ in runs.blind]
-    return sweep(runs.training, runs.judged, blind)
+    return sweep(tune(runs.training), runs.judged, blind)
 
 
 def _print(result: dict[str, Any], as_json: bool) -> None:
