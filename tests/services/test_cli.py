@@ -7,6 +7,7 @@ from pathlib import Path
 
 import pytest
 
+from tankguard.services import choices, controller, robot_server
 from tankguard.services.launcher import cpu_plan
 
 from .conftest import tankguard_command
@@ -85,3 +86,9 @@ def test_an_old_robot_key_in_a_config_table_is_named(tmp_path: Path) -> None:
     assert result.returncode == 1
     assert "unknown key(s) ['robot']" in result.stderr
     assert "robot_name" in result.stderr
+
+
+def test_the_flags_offer_the_services_own_names() -> None:
+    assert tuple(sorted(robot_server.BACKENDS)) == choices.BACKEND_NAMES
+    assert tuple(m.value for m in robot_server.TimingMode) == choices.TIMING_MODES
+    assert tuple(sorted(controller.CONTROL_LAWS)) == choices.CONTROL_LAW_NAMES

@@ -24,6 +24,7 @@ from tankguard.services import (
     robot_server,
     tools,
 )
+from tankguard.services.choices import BACKEND_NAMES, CONTROL_LAW_NAMES, TIMING_MODES
 from tankguard.services.config_file import load_table, reject_unknown
 from tankguard.services.fci_config import FciConfig
 from tankguard.services.runtime import EXPECTED_ERRORS, report_error
@@ -57,7 +58,7 @@ def _add_common(parser: argparse.ArgumentParser, *, robot: bool = True) -> None:
 def _add_robot(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--robot",
-        choices=sorted(robot_server.BACKENDS),
+        choices=BACKEND_NAMES,
         help="sim: the emulated robot (default); fci: a real one through pylibfranka",
     )
     parser.add_argument("--robot-ip", help="the real robot's FCI address (with --robot fci)")
@@ -186,7 +187,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("robot-server", help="the Franka robot, emulated or real (the zenoh hub)")
     _add_common(p)
     _add_robot(p)
-    p.add_argument("--mode", choices=[m.value for m in robot_server.TimingMode])
+    p.add_argument("--mode", choices=TIMING_MODES)
     p.add_argument("--ticks", type=int, help="end after this many commands")
     p.add_argument("--seed", type=int, help="the sim's noise seed")
     p.add_argument("--await", dest="await_", help="services to wait for, comma-separated")
@@ -195,7 +196,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("controller", help="the 1 kHz controller")
     _add_common(p)
-    p.add_argument("--law", choices=sorted(controller.CONTROL_LAWS))
+    p.add_argument("--law", choices=CONTROL_LAW_NAMES)
     p.add_argument("--plan", type=Path, help="the plan law's plan file (default: the cached one)")
     p.set_defaults(run=_controller)
 
@@ -217,7 +218,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--config", type=Path, help="tankguard TOML file handed to every service")
     p.add_argument("--robot-name", help="the robot's name in the key space (default: panda)")
     _add_robot(p)
-    p.add_argument("--mode", choices=[m.value for m in robot_server.TimingMode])
+    p.add_argument("--mode", choices=TIMING_MODES)
     p.add_argument("--ticks", type=int, help="end the run after this many ticks")
     p.add_argument("--output", "-o", type=Path, default=Path("recordings/run.mcap"))
     p.add_argument("--overwrite", action="store_true", help="replace an existing recording")
