@@ -1,4 +1,8 @@
-"""The tool subcommands: recover, info, report, plan, calibrate, run, demo and bench."""
+"""The tool subcommands: recover, info, report, plan, calibrate, run, demo and bench.
+
+Each run function imports what it needs when it runs: `info` reads a recording without loading
+MuJoCo, pinocchio or CasADi, and adding the parsers loads none of them.
+"""
 
 from __future__ import annotations
 
@@ -6,21 +10,11 @@ import argparse
 import json
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from tankguard.analysis.calibration import calibrate
-from tankguard.analysis.guard_report import guard_report
-from tankguard.analysis.report import write_report
-from tankguard.analysis.summary import summarize
-from tankguard.bench import controller, loop, recorder
-from tankguard.bench import plan as plan_bench
-from tankguard.bench import report as report_bench
-from tankguard.control.energy_budget import DEFAULT_MARGIN_J, save_budget
-from tankguard.control.plan import Plan, load_plan
-from tankguard.control.task import default_task, load_task
-from tankguard.recording import recover
-from tankguard.services import planning, task_run
-from tankguard.services.demo_collision import demo_collision
+if TYPE_CHECKING:
+    from tankguard.control.plan import Plan
+    from tankguard.services import planning
 
 __all__ = ["add_parsers"]
 
@@ -38,6 +32,8 @@ def _print_figures(figures: Mapping[str, object], as_json: bool) -> None:
 
 
 def _recover(args: argparse.Namespace) -> int:
+    from tankguard.recording import recover
+
     output: Path = args.output or args.file.with_name(args.file.stem + ".recovered.mcap")
     report = recover(args.file, output)
     print(report)
@@ -45,12 +41,18 @@ def _recover(args: argparse.Namespace) -> int:
 
 
 def _info(args: argparse.Namespace) -> int:
+    from tankguard.analysis.summary import summarize
+
     print("\n".join(summarize(args.file).lines()))
     return 0
 
 
 def _cached_plans(args: argparse.Namespace) -> list[Plan]:
     """The task's cached plan, if there is one: where a guarded run's plan is looked for."""
+    from tankguard.control.plan import load_plan
+    from tankguard.control.task import default_task, load_task
+    from tankguard.services import planning
+
     if args.task is None:
         task = default_task(check_reachable=False)
     else:
@@ -60,6 +62,9 @@ def _cached_plans(args: argparse.Namespace) -> list[Plan]:
 
 
 def _report(args: argparse.Namespace) -> int:
+    from tankguard.analysis.report import write_report
+    from tankguard.control.plan import load_plan
+
     plan = None if args.plan is None else load_plan(args.plan)
     candidates = [] if plan is not None else _cached_plans(args)
     report = write_report(args.file, args.output, plan=plan, candidates=candidates)
@@ -70,6 +75,11 @@ def _report(args: argparse.Namespace) -> int:
 
 
 def _demo(args: argparse.Namespace) -> int:
+    from tankguard.analysis.summary import summarize
+    from tankguard.control.task import default_task
+    from tankguard.services import planning, task_run
+    from tankguard.services.demo_collision import demo_collision
+
     output: Path = args.output
     print(
         "demo 1/3: the task-based optimisation of the thesis's peg-in-hole task (Fig. 7; "
@@ -101,6 +111,9 @@ def _demo(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
+    from tankguard.analysis.guard_report import guard_report
+    from tankguard.services import task_run
+
     config = task_run.TaskRunConfig(
         controller=args.controller,
         task=args.task,
@@ -141,6 +154,9 @@ def plan_figures(outcome: planning.PlanOutcome) -> dict[str, Any]:
 
 
 def _plan(args: argparse.Namespace) -> int:
+    from tankguard.control.task import default_task, load_task
+    from tankguard.services import planning
+
     task = default_task() if args.task is None else load_task(args.task)
     outcome = planning.plan_task(task, output=args.output, force=args.force)
     _print_figures(plan_figures(outcome), args.json)
@@ -148,16 +164,27 @@ def _plan(args: argparse.Namespace) -> int:
 
 
 def _calibrate(args: argparse.Namespace) -> int:
+    from tankguard.analysis.calibration import calibrate
+    from tankguard.control.energy_budget import DEFAULT_MARGIN_J, save_budget
+    from tankguard.control.plan import load_plan
+    from tankguard.control.task import default_task, load_task
+    from tankguard.services import planning
+
     task = default_task() if args.task is None else load_task(args.task)
     plan_path = args.plan if args.plan is not None else planning.cached_plan_path(task)
     plan = load_plan(plan_path, task_hash=task.content_hash)
-    budget = calibrate(args.runs, plan, initial_energy=task.controller.e_tf, margin=args.margin)
+    margin = DEFAULT_MARGIN_J if args.margin is None else args.margin
+    budget = calibrate(args.runs, plan, initial_energy=task.controller.e_tf, margin=margin)
     save_budget(budget, args.output)
     print(f"calibrate: wrote {args.output} from {len(args.runs)} run(s): {budget.metadata}")
     return 0
 
 
 def _bench(args: argparse.Namespace) -> int:
+    from tankguard.bench import controller, loop, recorder
+    from tankguard.bench import plan as plan_bench
+    from tankguard.bench import report as report_bench
+
     benches: dict[str, Any] = {
         "loop": lambda: loop.run(realtime_seconds=args.realtime_seconds),
         "recorder": recorder.run,
@@ -214,9 +241,8 @@ def add_parsers(sub: Any) -> None:
     p.add_argument("--plan", type=Path, help="the plan the runs ran (default: the cached one)")
     p.add_argument("--task", type=Path, help="task file (default: the shipped peg-in-hole)")
     p.add_argument("--output", "-o", type=Path, required=True, help="the budget file to write")
-    p.add_argument(
-        "--margin", type=float, default=DEFAULT_MARGIN_J, help="bounds beyond the runs' spread [J]"
-    )
+    # default: control.energy_budget.DEFAULT_MARGIN_J (importing it here would load pinocchio)
+    p.add_argument("--margin", type=float, help="bounds beyond the runs' spread [J]")
     p.set_defaults(run=_calibrate)
 
     p = sub.add_parser("bench", help="benchmarks that print their figures")
