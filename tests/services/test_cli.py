@@ -1,16 +1,23 @@
-"""The console script: wrong input ends with one named line and exit code 1, never a traceback."""
+"""The console script: wrong input ends with one named line and exit code 1, never a traceback;
+its parser loads none of the services' heavy dependencies."""
 
 from __future__ import annotations
 
+import json
 import subprocess
+import sys
 from pathlib import Path
 
 import pytest
 
 from tankguard.services import choices, controller, robot_server
+from tankguard.services.cli import main
 from tankguard.services.launcher import cpu_plan
 
 from .conftest import tankguard_command
+
+# The services' heavy dependencies: building the parser (and any `--help`) loads none of them.
+HEAVY_MODULES = {"mujoco", "pinocchio", "casadi", "zenoh", "matplotlib"}
 
 
 def _run(*args: str) -> subprocess.CompletedProcess[str]:
@@ -88,7 +95,39 @@ def test_an_old_robot_key_in_a_config_table_is_named(tmp_path: Path) -> None:
     assert "robot_name" in result.stderr
 
 
+def test_the_parser_and_every_help_load_no_heavy_module() -> None:
+    script = """
+import argparse, json, sys
+from tankguard.services.cli import build_parser
+parser = build_parser()
+(sub,) = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+for command in sub.choices.values():
+    command.format_help()
+print(json.dumps(sorted({name.split(".")[0] for name in sys.modules})))
+"""
+    result = subprocess.run(
+        [sys.executable, "-c", script], capture_output=True, text=True, timeout=120, check=True
+    )
+    assert HEAVY_MODULES.isdisjoint(json.loads(result.stdout))
+
+
 def test_the_flags_offer_the_services_own_names() -> None:
     assert tuple(sorted(robot_server.BACKENDS)) == choices.BACKEND_NAMES
     assert tuple(m.value for m in robot_server.TimingMode) == choices.TIMING_MODES
     assert tuple(sorted(controller.CONTROL_LAWS)) == choices.CONTROL_LAW_NAMES
+
+
+@pytest.mark.parametrize("command", ["compare", "sweep"])
+def test_a_battery_command_on_a_directory_without_a_battery_is_named(
+    tmp_path: Path, command: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main([command, str(tmp_path)]) == 1
+    assert capsys.readouterr().err.startswith(f"tankguard {command}: ScenarioFileError: ")
+
+
+def test_an_absent_battery_file_is_named(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    absent = tmp_path / "absent.toml"
+    assert main(["experiment", str(absent), "-o", str(tmp_path / "out")]) == 1
+    assert capsys.readouterr().err.startswith("tankguard experiment: FileNotFoundError: ")

@@ -3,36 +3,47 @@
 Each subcommand builds its service's typed config (defaults, then the TOML file's table, then
 the flags) and calls the service's main(config). Errors of ours end with one line naming the
 error, never a traceback.
+
+Building the parser imports no service: a subcommand imports its implementation (MuJoCo,
+pinocchio, CasADi, zenoh, matplotlib) only when it runs, so `--help` and the light tools start
+fast.
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import importlib
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from tankguard.protocol.transport import Role, TransportConfig
-from tankguard.services import (
-    controller,
-    experiment,
-    launcher,
-    recorder,
-    replay,
-    robot_server,
-    tools,
-)
+from tankguard.services import tools
 from tankguard.services.choices import BACKEND_NAMES, CONTROL_LAW_NAMES, TIMING_MODES
 from tankguard.services.config_file import load_table, reject_unknown
-from tankguard.services.fci_config import FciConfig
-from tankguard.services.runtime import EXPECTED_ERRORS, report_error
-from tankguard.sim_robot import SimConfig
+
+if TYPE_CHECKING:
+    from tankguard.protocol.transport import Role, TransportConfig
 
 __all__ = ["build_parser", "main"]
 
 _ZENOH_KEYS = {"config_file", "connect", "listen"}
+
+
+_Run = Callable[[argparse.Namespace], int]
+
+
+@dataclasses.dataclass(frozen=True)
+class _Lazy:
+    """A run function named "module:function", imported only when its subcommand runs."""
+
+    target: str
+
+    def __call__(self, args: argparse.Namespace) -> int:
+        module, _, name = self.target.partition(":")
+        run: _Run = getattr(importlib.import_module(module), name)
+        return run(args)
 
 
 class _ExactParser(argparse.ArgumentParser):
@@ -65,6 +76,8 @@ def _add_robot(parser: argparse.ArgumentParser) -> None:
 
 
 def _transport(args: argparse.Namespace, role: Role) -> TransportConfig:
+    from tankguard.protocol.transport import TransportConfig
+
     table = load_table(args.config, "zenoh")
     reject_unknown(table, _ZENOH_KEYS, "zenoh")
     config_file = args.zenoh_config
@@ -91,6 +104,11 @@ def _settings(
 
 
 def _robot_server(args: argparse.Namespace) -> int:
+    from tankguard.protocol.transport import Role
+    from tankguard.services import robot_server
+    from tankguard.services.fci_config import FciConfig
+    from tankguard.sim_robot import SimConfig
+
     table = load_table(args.config, "robot_server")
     sim_table = dict(table.get("sim", {}))
     if args.seed is not None:
@@ -122,6 +140,9 @@ def _robot_server(args: argparse.Namespace) -> int:
 
 
 def _controller(args: argparse.Namespace) -> int:
+    from tankguard.protocol.transport import Role
+    from tankguard.services import controller
+
     values = _settings(
         controller.ControllerConfig,
         args,
@@ -134,6 +155,9 @@ def _controller(args: argparse.Namespace) -> int:
 
 
 def _recorder(args: argparse.Namespace) -> int:
+    from tankguard.protocol.transport import Role
+    from tankguard.services import recorder
+
     values = _settings(
         recorder.RecorderConfig,
         args,
@@ -148,6 +172,9 @@ def _recorder(args: argparse.Namespace) -> int:
 
 
 def _replay(args: argparse.Namespace) -> int:
+    from tankguard.protocol.transport import Role
+    from tankguard.services import replay
+
     rate = 0.0 if args.as_fast_as_possible else args.rate
     config = replay.ReplayConfig(
         recording=args.file,
@@ -161,6 +188,8 @@ def _replay(args: argparse.Namespace) -> int:
 
 
 def _up(args: argparse.Namespace) -> int:
+    from tankguard.services import launcher
+
     config = launcher.StackConfig(
         robot=args.robot,
         robot_ip=args.robot_ip or None,
@@ -168,7 +197,7 @@ def _up(args: argparse.Namespace) -> int:
         mode=args.mode,
         ticks=args.ticks,
         output=args.output,
-        endpoint=args.endpoint,
+        endpoint=launcher.StackConfig.endpoint if args.endpoint is None else args.endpoint,
         config_file=args.config,
         overwrite=args.overwrite,
         pin=not args.no_pin,
@@ -226,25 +255,47 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--no-pin", action="store_true", help="do not share one CPU between server and controller"
     )
-    p.add_argument("--endpoint", default=launcher.StackConfig.endpoint, help="the hub's endpoint")
+    # default: launcher.StackConfig.endpoint, resolved in _up (the launcher is not light)
+    p.add_argument("--endpoint", help="the hub's endpoint")
     p.set_defaults(run=_up)
 
     tools.add_parsers(sub)
-    experiment.add_parsers(sub)
+    _add_experiment_parsers(sub)
     return parser
+
+
+def _add_experiment_parsers(sub: Any) -> None:
+    """experiment, compare and sweep: services.experiment's run functions."""
+    p = sub.add_parser("experiment", help="run a battery of nominal and collision scenarios")
+    p.add_argument("battery", type=Path)
+    p.add_argument("--output", "-o", type=Path, default=Path("recordings/battery"))
+    p.add_argument("--json", action="store_true", help="one JSON object on stdout")
+    p.set_defaults(run=_Lazy("tankguard.services.experiment:_experiment"))
+    p = sub.add_parser("compare", help="the detector table of a battery directory")
+    p.add_argument("dir", type=Path)
+    p.add_argument("--json", action="store_true", help="one JSON object on stdout")
+    p.set_defaults(run=_Lazy("tankguard.services.experiment:_compare"))
+    p = sub.add_parser("sweep", help="each detector's ROC over a battery directory (JSON)")
+    p.add_argument("dir", type=Path)
+    p.set_defaults(run=_Lazy("tankguard.services.experiment:_sweep"))
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """The console script: parse, run, and turn our errors into one line and exit code 1."""
     args = build_parser().parse_args(argv)
-    run: Callable[[argparse.Namespace], int] = args.run
+    run: _Run = args.run
     try:
         return run(args)
-    except EXPECTED_ERRORS as exc:
-        report_error(f"tankguard {args.command}", exc)
-        return 1
     except KeyboardInterrupt:
         return 130
+    except Exception as exc:
+        # The error types live with the services; only a failed command pays for importing them.
+        from tankguard.services.runtime import EXPECTED_ERRORS, report_error
+
+        if not isinstance(exc, EXPECTED_ERRORS):
+            raise
+        report_error(f"tankguard {args.command}", exc)
+        return 1
 
 
 if __name__ == "__main__":

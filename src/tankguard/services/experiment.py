@@ -54,7 +54,7 @@ from tankguard.services.planning import plan_task
 from tankguard.services.scenario import Scenario, scenario_from_mapping
 from tankguard.sim_robot import SimConfig
 
-__all__ = ["Battery", "add_parsers", "compare", "load_battery", "run_battery", "sweep_dir"]
+__all__ = ["Battery", "compare", "load_battery", "run_battery", "sweep_dir"]
 
 INDEX_FILE: Final = "index.json"
 _CALIBRATION_SEED: Final = 0
@@ -293,19 +293,3 @@ def _compare(args: argparse.Namespace) -> int:
 def _sweep(args: argparse.Namespace) -> int:
     print(json.dumps(sweep_dir(args.dir), indent=1))
     return 0
-
-
-def add_parsers(sub: Any) -> None:
-    """experiment, compare and sweep on the CLI's subparsers."""
-    p = sub.add_parser("experiment", help="run a battery of nominal and collision scenarios")
-    p.add_argument("battery", type=Path)
-    p.add_argument("--output", "-o", type=Path, default=Path("recordings/battery"))
-    p.add_argument("--json", action="store_true", help="one JSON object on stdout")
-    p.set_defaults(run=_experiment)
-    p = sub.add_parser("compare", help="the detector table of a battery directory")
-    p.add_argument("dir", type=Path)
-    p.add_argument("--json", action="store_true", help="one JSON object on stdout")
-    p.set_defaults(run=_compare)
-    p = sub.add_parser("sweep", help="each detector's ROC over a battery directory (JSON)")
-    p.add_argument("dir", type=Path)
-    p.set_defaults(run=_sweep)
