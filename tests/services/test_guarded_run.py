@@ -25,11 +25,15 @@ from tankguard.protocol.codec import decode, typename_of
 from tankguard.protocol.messages import RobotState, SafetyEventKind, TorqueCommand
 from tankguard.recording import read_messages
 from tankguard.services.cli import main as tankguard_main
-from tankguard.services.demo_collision import COLLISION, NUDGE
-from tankguard.services.in_process import run_in_process
+from tankguard.services.in_process import Push, run_in_process
 from tankguard.sim_robot import SimConfig
 
 from .conftest import OptimisedPlan
+
+# A sim-only push of 15 N on the hand against its motion 2 s into the approach, for 0.3 s; then,
+# once the arm is compliant, a 5 N nudge for 0.2 s.
+COLLISION = Push("panda_hand", (-10.4, 10.4, 3.5, 0.0, 0.0, 0.0), start_s=2.0, duration_s=0.3)
+NUDGE = Push("panda_hand", (0.0, 5.0, 0.0, 0.0, 0.0, 0.0), start_s=5.0, duration_s=0.2)
 
 
 @pytest.fixture(scope="module")

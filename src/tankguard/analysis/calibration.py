@@ -16,6 +16,7 @@ from tankguard.analysis.guard_report import read_guard_trace
 from tankguard.analysis.task_report import task_report
 from tankguard.control.energy_budget import (
     DEFAULT_MARGIN_J,
+    DEFAULT_SPREAD_WINDOW_S,
     CalibrationError,
     CalibrationRun,
     EnergyBudget,
@@ -58,6 +59,7 @@ def calibrate(
     initial_energy: float,
     margin: float = DEFAULT_MARGIN_J,
     spread_factor: float = 1.0,
+    spread_window_s: float | None = DEFAULT_SPREAD_WINDOW_S,
 ) -> EnergyBudget:
     """The budget of plan from recorded runs of it (control.energy_budget: how it is made)."""
     return build_budget(
@@ -66,5 +68,6 @@ def calibrate(
         initial_energy=initial_energy,
         margin=margin,
         spread_factor=spread_factor,
+        spread_window_s=spread_window_s,
         metadata={"recordings": [path.name for path in runs]},
     )

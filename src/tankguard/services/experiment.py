@@ -73,7 +73,19 @@ from tankguard.services.planning import plan_task
 from tankguard.services.scenario import Scenario, scenario_from_mapping
 from tankguard.sim_robot import SimConfig
 
-__all__ = ["Battery", "compare", "load_battery", "report_battery", "run_battery", "sweep_dir"]
+__all__ = [
+    "Battery",
+    "RunContext",
+    "collision_outcome",
+    "collision_row",
+    "compare",
+    "load_battery",
+    "report_battery",
+    "run_battery",
+    "run_job",
+    "sweep_dir",
+    "training_budget",
+]
 
 INDEX_FILE: Final = "index.json"
 BUDGET_FILE: Final = "budget.npz"
@@ -152,8 +164,9 @@ def _live_detectors() -> list[Detector]:
     ]
 
 
-def _training_budget(task: Task, plan: Plan, runs: list[Path], out: Path) -> EnergyBudget:
-    """The tanks' budget from the monitor-only training runs, tuned as the other detectors."""
+def training_budget(task: Task, plan: Plan, runs: list[Path], path: Path) -> EnergyBudget:
+    """The tanks' budget from the monitor-only training runs, tuned as the other detectors,
+    saved to path."""
     budget = calibrate(
         runs,
         plan,
@@ -161,7 +174,7 @@ def _training_budget(task: Task, plan: Plan, runs: list[Path], out: Path) -> Ene
         margin=TANK_FLOOR_J,
         spread_factor=TUNING_MARGIN,
     )
-    save_budget(budget, out / BUDGET_FILE)
+    save_budget(budget, path)
     return budget
 
 
@@ -179,7 +192,9 @@ def _pushes(probe: ProbeRamp) -> tuple[Push, ...]:
     )
 
 
-def _outcome(run: RunSignals, scenario: Scenario, probe: ProbeRamp | None) -> dict[str, Any]:
+def collision_outcome(
+    run: RunSignals, scenario: Scenario, probe: ProbeRamp | None
+) -> dict[str, Any]:
     """The physical outcome of a guarded collision run (sim truth, evaluation only)."""
     assert scenario.human is not None
     region = region_model(scenario.human["region"])
@@ -210,10 +225,11 @@ def _outcome(run: RunSignals, scenario: Scenario, probe: ProbeRamp | None) -> di
 
 
 @dataclass(frozen=True)
-class _Context:
-    """What every run of a battery shares."""
+class RunContext:
+    """What every run of a battery shares; collision runs end after_arrival_s after the part
+    is due."""
 
-    battery: Battery
+    after_arrival_s: float
     task: Task
     plan: Plan
     plan_path: Path
@@ -234,7 +250,7 @@ def run_battery(
     task = default_task(model=model)
     plan_path = plan_task(task).path
     plan = load_plan(plan_path, task_hash=task.content_hash)
-    context = _Context(battery, task, plan, plan_path, model, out, services)
+    context = RunContext(battery.after_arrival_s, task, plan, plan_path, model, out, services)
     training = battery.nominal[: battery.training]
     jobs = [(s, "training") for s in training] + [
         (s, "nominal") for s in battery.nominal[battery.training :]
@@ -247,25 +263,26 @@ def run_battery(
         for scenario, kind in jobs:
             if kind != "training" and budget is None:
                 runs = [out / e["mcap"] for e in entries]
-                budget = _training_budget(task, plan, runs, out)
-            entries.append(_run(context, scenario, kind, budget))
+                budget = training_budget(task, plan, runs, out / BUDGET_FILE)
+            entries.append(run_job(context, scenario, kind, budget))
             bar.advance(job)
     index = {"battery": battery.name, "training": battery.training, "runs": entries}
     (out / INDEX_FILE).write_text(json.dumps(index, indent=1), encoding="utf-8")
     return report_battery(out)
 
 
-def _run(
-    context: _Context, scenario: Scenario, kind: str, budget: EnergyBudget | None
+def run_job(
+    context: RunContext, scenario: Scenario, kind: str, budget: EnergyBudget | None
 ) -> dict[str, Any]:
-    """One run of the battery, recorded; its index entry."""
+    """One run of a battery ("training": monitor-only, no budget; "nominal", "blind": monitor
+    with the budget; "guarded": reacting, then the probe), recorded; its index entry."""
     task, plan, model = context.task, context.plan, context.model
     config = scenario.sim_config(task, plan, model)
     arrive = scenario.arrive_s(task)
     ticks = (
         round(task.duration * 1000)
         if arrive is None
-        else round((arrive + context.battery.after_arrival_s) * 1000)
+        else round((arrive + context.after_arrival_s) * 1000)
     )
     mcap = context.out / f"{scenario.name}.{kind}.mcap"
     probe = None
@@ -355,7 +372,7 @@ def _load(out: Path) -> _BatteryRuns:
     )
 
 
-def _collision_row(
+def collision_row(
     run: RunSignals, scenario: Scenario, results: Mapping[str, CollisionResult]
 ) -> dict[str, Any]:
     assert scenario.human is not None
@@ -396,13 +413,13 @@ def _comparison(runs: _BatteryRuns) -> dict[str, Any]:
     detectors = detector_rows(tune(runs.training))
     rows = table(detectors, runs.judged, blind)
     collision_runs = [
-        _collision_row(run, scenario, results)
+        collision_row(run, scenario, results)
         for (run, scenario), results in zip(
             runs.blind, per_collision(detectors, blind), strict=True
         )
     ]
     outcomes = [
-        _outcome(run, scenario, probe) | {"name": scenario.name}
+        collision_outcome(run, scenario, probe) | {"name": scenario.name}
         for run, scenario, probe in runs.guarded
     ]
     peak_blind = (

@@ -75,39 +75,9 @@ def _report(args: argparse.Namespace) -> int:
 
 
 def _demo(args: argparse.Namespace) -> int:
-    from tankguard.analysis.summary import summarize
-    from tankguard.control.task import default_task
-    from tankguard.services import planning, task_run
-    from tankguard.services.demo_collision import demo_collision
+    from tankguard.services.demo import run_demo
 
-    output: Path = args.output
-    print(
-        "demo 1/3: the task-based optimisation of the thesis's peg-in-hole task (Fig. 7; "
-        "cached after the first run)",
-        flush=True,
-    )
-    task = default_task()
-    outcome = planning.plan_task(task)
-    _print_figures(plan_figures(outcome), as_json=False)
-    print(
-        "demo 2/3: the plan through the energy tanks over the services (robot-server, "
-        "controller, recorder; lock-step zenoh on loopback): a monitor-only calibration run, "
-        "its budget, then the guarded run",
-        flush=True,
-    )
-    config = task_run.TaskRunConfig(controller="guarded", output=output, plan=outcome.path)
-    report, guard = task_run.run_guarded(config)
-    print("\n".join(summarize(output).lines()))
-    _print_figures({**report.as_dict(), **guard.as_dict()}, as_json=False)
-    print(
-        "demo 3/3: an unplanned collision in one process (a sim-only push of 15 N against the "
-        "hand's motion 2 s into the task), then a 5 N nudge of the compliant arm",
-        flush=True,
-    )
-    collision = output.with_name(output.stem + ".collision.mcap")
-    figures = demo_collision(task, outcome.plan, output.with_suffix(".budget.npz"), collision)
-    _print_figures(figures, as_json=False)
-    return 0 if report.task_completed and figures["collision_detected"] else 2
+    return run_demo(args.output, plan_figures)
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -165,7 +135,11 @@ def _plan(args: argparse.Namespace) -> int:
 
 def _calibrate(args: argparse.Namespace) -> int:
     from tankguard.analysis.calibration import calibrate
-    from tankguard.control.energy_budget import DEFAULT_MARGIN_J, save_budget
+    from tankguard.control.energy_budget import (
+        DEFAULT_MARGIN_J,
+        DEFAULT_SPREAD_WINDOW_S,
+        save_budget,
+    )
     from tankguard.control.plan import load_plan
     from tankguard.control.task import default_task, load_task
     from tankguard.services import planning
@@ -173,8 +147,15 @@ def _calibrate(args: argparse.Namespace) -> int:
     task = default_task() if args.task is None else load_task(args.task)
     plan_path = args.plan if args.plan is not None else planning.cached_plan_path(task)
     plan = load_plan(plan_path, task_hash=task.content_hash)
-    margin = DEFAULT_MARGIN_J if args.margin is None else args.margin
-    budget = calibrate(args.runs, plan, initial_energy=task.controller.e_tf, margin=margin)
+    window = DEFAULT_SPREAD_WINDOW_S if args.spread_window is None else args.spread_window
+    budget = calibrate(
+        args.runs,
+        plan,
+        initial_energy=task.controller.e_tf,
+        margin=DEFAULT_MARGIN_J if args.margin is None else args.margin,
+        spread_factor=1.0 if args.spread_factor is None else args.spread_factor,
+        spread_window_s=None if window == 0 else window,
+    )
     save_budget(budget, args.output)
     print(f"calibrate: wrote {args.output} from {len(args.runs)} run(s): {budget.metadata}")
     return 0
@@ -241,8 +222,16 @@ def add_parsers(sub: Any) -> None:
     p.add_argument("--plan", type=Path, help="the plan the runs ran (default: the cached one)")
     p.add_argument("--task", type=Path, help="task file (default: the shipped peg-in-hole)")
     p.add_argument("--output", "-o", type=Path, required=True, help="the budget file to write")
-    # default: control.energy_budget.DEFAULT_MARGIN_J (importing it here would load pinocchio)
-    p.add_argument("--margin", type=float, help="bounds beyond the runs' spread [J]")
+    # defaults: control.energy_budget's (importing it here would load pinocchio)
+    p.add_argument("--margin", type=float, help="bounds beyond the runs' spread [J] (0.1)")
+    p.add_argument(
+        "--spread-factor", type=float, help="the runs' spread counts this many times (1)"
+    )
+    p.add_argument(
+        "--spread-window",
+        type=float,
+        help="[s] the spread at t is the largest within this window (0.5); 0: over the task",
+    )
     p.set_defaults(run=_calibrate)
 
     p = sub.add_parser("bench", help="benchmarks that print their figures")

@@ -1,0 +1,118 @@
+"""The demo's detectors and its human collision, from the same pieces as `tankguard experiment`.
+
+Calibration (once per plan, kept in the cache beside the plan): three monitor-only runs of the
+plan in one process over the plant's variations (the joints' friction at the model's value and
+15 % below and above it, each its own noise seed); the tanks' budget is calibrated on them and
+the robot's estimate and the momentum observer are tuned on them, by the battery's rules.
+
+The collision: a clamped chest (ISO/TS 15066: 140 N transient limit) stands in the path late in
+the approach. It runs twice in one process, as a battery's collision does: blind (nothing
+reacts but the robot's own reflex) for the detectors side by side, and guarded (the tanks
+react), then a growing push on the hand for the force that moves the arm.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Final
+
+import numpy as np
+
+from tankguard.analysis.detector_study import read_run
+from tankguard.analysis.detector_table import detector_rows, per_collision, tune
+from tankguard.analysis.probe import ProbeRamp
+from tankguard.control.energy_budget import EnergyBudget, load_budget, plan_content_hash
+from tankguard.protocol.robot import Vector
+from tankguard.services.experiment import (
+    RunContext,
+    collision_outcome,
+    collision_row,
+    run_job,
+    training_budget,
+)
+from tankguard.services.planning import cache_dir
+from tankguard.services.scenario import Scenario, scenario_from_mapping
+
+__all__ = ["DemoCalibration", "demo_calibration", "demo_human_collision"]
+
+_TRAINING: Final = tuple(
+    scenario_from_mapping(
+        {"name": f"calibration_{seed}", "seed": seed, "mismatch": {"friction_scale": friction}},
+        f"calibration_{seed}",
+    )
+    for seed, friction in ((1, 1.0), (2, 0.85), (3, 1.15))
+)
+CHEST: Final = scenario_from_mapping(
+    {
+        "name": "chest_approach",
+        "seed": 5,
+        "human": {
+            "region": "chest",
+            "constrained": True,
+            "speed": 0.0,
+            "phase": "approach",
+            "at": 0.8,
+        },
+    },
+    "chest_approach",
+)
+_AFTER_ARRIVAL_S: Final = 2.5
+_VERSION: Final = 1  # of what the cache holds: a new rule of calibration makes a new entry
+
+
+@dataclass(frozen=True)
+class DemoCalibration:
+    """The tanks' budget (its file) and the threshold detectors' tuned thresholds."""
+
+    budget_path: Path
+    budget: EnergyBudget
+    tuned: dict[str, Vector]
+    from_cache: bool
+
+
+def demo_calibration(context: RunContext, recordings: Path) -> DemoCalibration:
+    """The demo's calibration: from the cache, else made (its runs recorded under recordings)."""
+    entry = cache_dir() / "calibrations" / f"{plan_content_hash(context.plan)[:16]}.v{_VERSION}"
+    budget_path, thresholds_path = entry / "budget.npz", entry / "thresholds.json"
+    if budget_path.is_file() and thresholds_path.is_file():
+        tuned = json.loads(thresholds_path.read_text(encoding="utf-8"))
+        return DemoCalibration(
+            budget_path,
+            load_budget(budget_path, plan_hash=plan_content_hash(context.plan)),
+            {source: np.array(values) for source, values in tuned.items()},
+            from_cache=True,
+        )
+    recordings.mkdir(parents=True, exist_ok=True)
+    training_context = dataclasses.replace(context, out=recordings)
+    runs = [recordings / run_job(training_context, s, "training", None)["mcap"] for s in _TRAINING]
+    entry.mkdir(parents=True, exist_ok=True)
+    budget = training_budget(context.task, context.plan, runs, budget_path)
+    tuned = tune([read_run(path, context.model) for path in runs])
+    thresholds_path.write_text(
+        json.dumps({source: values.tolist() for source, values in tuned.items()}),
+        encoding="utf-8",
+    )
+    return DemoCalibration(budget_path, budget, tuned, from_cache=False)
+
+
+def demo_human_collision(
+    context: RunContext, calibration: DemoCalibration, scenario: Scenario = CHEST
+) -> dict[str, Any]:
+    """The collision blind and guarded; each detector's latency, the guarded outcome."""
+    runs = {
+        kind: run_job(context, scenario, kind, calibration.budget) for kind in ("blind", "guarded")
+    }
+    blind = read_run(context.out / runs["blind"]["mcap"], context.model)
+    guarded = read_run(context.out / runs["guarded"]["mcap"], context.model)
+    (results,) = per_collision(detector_rows(calibration.tuned), [blind])
+    probe = runs["guarded"]["probe"]
+    return {
+        "blind": collision_row(blind, scenario, results),
+        "guarded": collision_outcome(
+            guarded, scenario, None if probe is None else ProbeRamp.from_mapping(probe)
+        ),
+        "recordings": {kind: str(context.out / entry["mcap"]) for kind, entry in runs.items()},
+    }
