@@ -112,6 +112,11 @@ def test_a_part_that_would_appear_inside_the_arm_is_refused(
     config = scenario_from_mapping({"human": moving}, "moving").sim_config(task, plan, model)
     assert config.human is not None
     assert config.human.appear_s < config.human.arrive_s
+    # On the path with a direction of its own: it comes along it, not head-on.
+    side = {**moving, "phase": "insert", "at": 0.3, "direction": [-2.0, 0.0, 0.0]}
+    config = scenario_from_mapping({"human": side}, "side").sim_config(task, plan, model)
+    assert config.human is not None
+    assert config.human.direction == (-1.0, 0.0, 0.0)
 
 
 def test_bad_scenario_files_are_refused_with_their_key_path(tmp_path: Path) -> None:

@@ -12,16 +12,17 @@
     speed = 0.0                      # [m/s] an unconstrained part's speed into the path
     phase = "transfer"               # where: on the plan's TCP path, in this task phase ...
     at = 0.5                         # ... at this fraction of it (0..1): the TCP meets it then
+    direction = [-1, 0, 0]           # optional: its axis, towards the robot (default: head-on)
     # or, instead of phase/at, an explicit place: position = [x, y, z] [m],
     # direction = [dx, dy, dz] (the part's motion, towards the robot), arrive_s = 12.0 [s]
     appear_s = 10.0                  # optional: when it enters the scene
 
 On the path, the part stands (or arrives) where the plan's TCP is at that moment, facing the
-TCP's motion head-on; it appears at the latest tick at which the plan's arm is still
-HAND_CLEARANCE from the hand and ARM_CLEARANCE from the arm's links, so it never appears inside
-the arm (a pad appearing in a link is struck by the contact solver, not by the robot's motion);
-a placement that is never clear is refused. Every error is a ScenarioFileError naming the key
-path (``human.speed``) and what was expected.
+TCP's motion head-on unless a direction is given; it appears at the latest tick at which the
+plan's arm is still HAND_CLEARANCE from the hand and ARM_CLEARANCE from the arm's links, so it
+never appears inside the arm (a pad appearing in a link is struck by the contact solver, not by
+the robot's motion); a placement that is never clear is refused. Every error is a
+ScenarioFileError naming the key path (``human.speed``) and what was expected.
 """
 
 from __future__ import annotations
@@ -141,7 +142,7 @@ def _human(mapping: object) -> dict[str, Any]:
         )
     human["speed"] = speed
     on_path = "phase" in mapping or "at" in mapping
-    explicit = [k for k in ("position", "direction", "arrive_s") if k in mapping]
+    explicit = [k for k in ("position", "arrive_s") if k in mapping]
     if on_path == bool(explicit):
         raise ScenarioFileError(
             "give either phase and at (a place on the plan's path) or position, direction and "
@@ -166,10 +167,11 @@ def _human(mapping: object) -> dict[str, Any]:
             if key not in mapping:
                 raise ScenarioFileError(f"missing: an explicit place needs {key}", f"human.{key}")
         human["position"] = _vector("human.position", mapping["position"])
+        human["arrive_s"] = _number("human.arrive_s", mapping["arrive_s"], 0.0)
+    if "direction" in mapping:
         human["direction"] = _vector("human.direction", mapping["direction"])
         if not any(human["direction"]):
             raise ScenarioFileError("expected a non-zero direction", "human.direction")
-        human["arrive_s"] = _number("human.arrive_s", mapping["arrive_s"], 0.0)
     if "appear_s" in mapping:
         human["appear_s"] = _number("human.appear_s", mapping["appear_s"], 0.0)
     return human
@@ -234,12 +236,16 @@ def _place(human: Mapping[str, Any], task: Task, plan: Plan, model: RobotModel) 
         i = min(round(arrive / plan.dt_s), plan.q.shape[0] - 2)
         position = model.t_world_tcp(plan.q[i])[:3, 3]
         velocity = model.t_world_tcp(plan.q[i + 1])[:3, 3] - position
-        if np.linalg.norm(velocity) < 1e-9:
+        if "direction" in human:
+            direction = np.array(human["direction"])
+        elif np.linalg.norm(velocity) < 1e-9:
             raise ScenarioFileError(
-                f"the plan's TCP stands still at {arrive:.2f} s: nothing would meet the part",
+                f"the plan's TCP stands still at {arrive:.2f} s: nothing would meet the part "
+                "head-on (give a direction)",
                 "human.at",
             )
-        direction = -velocity / np.linalg.norm(velocity)  # head-on
+        else:
+            direction = -velocity / np.linalg.norm(velocity)  # head-on
     appear = human.get("appear_s")
     if appear is None:
         appear = _appear_time(position, direction, float(human["speed"]), arrive, plan, model)
