@@ -43,7 +43,7 @@ class ProbeRamp:
         if not (self.start_s >= 0.0 and self.step_n > 0.0 and self.step_s > 0.0 and self.steps > 0):
             raise ValueError(f"a probe needs start_s >= 0 and positive steps: {self}")
 
-    def steps_n(self) -> list[tuple[float, float]]:
+    def schedule(self) -> list[tuple[float, float]]:
         """(start [s], force [N]) of each step."""
         return [(self.start_s + k * self.step_s, (k + 1) * self.step_n) for k in range(self.steps)]
 

@@ -188,7 +188,7 @@ def _pushes(probe: ProbeRamp) -> tuple[Push, ...]:
     unit = np.array(probe.direction)
     return tuple(
         Push(probe.body, (*(force * unit).tolist(), 0.0, 0.0, 0.0), start, probe.step_s)
-        for start, force in probe.steps_n()
+        for start, force in probe.schedule()
     )
 
 
