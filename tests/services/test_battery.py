@@ -136,6 +136,13 @@ def test_a_battery_directory_missing_its_index_or_budget_is_named(
     (copy / BUDGET_FILE).unlink()
     with pytest.raises(BudgetFileError, match=BUDGET_FILE):
         compare(copy)
+    shutil.copy(out / "runs" / BUDGET_FILE, copy / BUDGET_FILE)
+    index = json.loads((copy / INDEX_FILE).read_text(encoding="utf-8"))
+    for entry in index["runs"]:
+        entry["kind"] = "nominal" if entry["kind"] == "training" else entry["kind"]
+    (copy / INDEX_FILE).write_text(json.dumps(index), encoding="utf-8")
+    with pytest.raises(ScenarioFileError, match="no training runs"):
+        compare(copy)
 
 
 def test_the_battery_runs_over_the_services_too(

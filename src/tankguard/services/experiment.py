@@ -362,6 +362,11 @@ def _load(out: Path) -> _BatteryRuns:
         else:
             probe = None if e.get("probe") is None else ProbeRamp.from_mapping(e["probe"])
             runs["guarded"].append((run, scenario, probe))
+    if not runs["training"]:
+        raise ScenarioFileError(
+            f"{index_path}: no training runs (an index of an older tankguard?): run "
+            "`tankguard experiment` into it again"
+        )
     return _BatteryRuns(
         name=index["battery"],
         training=runs["training"],

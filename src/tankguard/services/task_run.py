@@ -113,8 +113,10 @@ def run_guarded(config: TaskRunConfig) -> tuple[TaskReport, GuardReport]:
     budget = config.budget
     if budget is None:
         calibration = config.output.with_suffix(".calibration.mcap")
+        # A nominal run: no body part in the calibration, whatever the guarded run meets.
+        nominal = None if config.sim is None else dataclasses.replace(config.sim, human=None)
         monitor = dataclasses.replace(
-            config, controller="monitor", output=calibration, seed=config.seed + 1
+            config, controller="monitor", output=calibration, seed=config.seed + 1, sim=nominal
         )
         run_task(monitor)
         plan = load_plan(config.plan, task_hash=task.content_hash)
