@@ -28,7 +28,7 @@ from .conftest import OptimisedPlan
 _CHEST = {
     "name": "chest",
     "seed": 4,
-    "human": {"region": "chest", "constrained": True, "phase": "approach", "at": 0.5},
+    "human": {"region": "chest", "constrained": True, "phase": "approach", "at": 0.8},
 }
 _AFTER_ARRIVAL_S = 1.0
 
