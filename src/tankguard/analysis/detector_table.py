@@ -11,11 +11,11 @@ The rows (each a detector at one set of thresholds, all set from the same nomina
   runs, the lowest thresholds with no false positive there.
 
 A collision run is detected when the first alarm of the run comes at or after the true contact
-onset and within DETECTION_WINDOW_NS; latency is alarm - onset. An alarm before the onset is an
-early alarm: a false alarm in that run, not a detection. The detection runs are blind (the
-safety layer monitors but does not react) so that every detector sees the same, unanswered
-collision; the physical outcome (forces, energy, compliance) comes from the run where the tanks
-react.
+onset and within DETECTION_WINDOW_NS (a run without contact counts for no detector); latency is
+alarm - onset. An alarm before the onset is an early alarm: a false alarm in that run, not a
+detection. The detection runs are blind (the safety layer monitors but does not react) so that
+every detector sees the same, unanswered collision; the physical outcome (forces, energy,
+compliance) comes from the run where the tanks react.
 """
 
 from __future__ import annotations
@@ -110,13 +110,16 @@ def collision_result(run: RunSignals, row: DetectorRow) -> CollisionResult:
 def _summary(
     row: DetectorRow, judged: Sequence[RunSignals], collisions: Sequence[RunSignals]
 ) -> dict[str, Any]:
-    results = [collision_result(run, row) for run in collisions]
+    # A run in which the part never touched the robot tests no detector.
+    touched = [run for run in collisions if run.onset_ns is not None]
+    results = [collision_result(run, row) for run in touched]
     found = [r.latency_ms for r in results if r.latency_ms is not None]
     false_positives = sum(
         first_alarm(run, row.source, row.thresholds) is not None for run in judged
     )
     return {
-        "detection_rate": len(found) / len(collisions) if collisions else None,
+        "detection_rate": len(found) / len(touched) if touched else None,
+        "collisions": len(touched),
         "median_latency_ms": float(np.median(found)) if found else None,
         "max_latency_ms": float(np.max(found)) if found else None,
         "false_positives": false_positives,

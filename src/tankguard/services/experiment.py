@@ -438,6 +438,7 @@ def _comparison(runs: _BatteryRuns) -> dict[str, Any]:
         "nominal_training": len(runs.training),
         "nominal_judged": len(runs.judged),
         "collisions": len(blind),
+        "collisions_without_contact": sum(run.onset_ns is None for run in blind),
         "tank_half_width_j": {
             "min": [round(float(x), 4) for x in half_width.min(axis=0)],
             "max": [round(float(x), 4) for x in half_width.max(axis=0)],
