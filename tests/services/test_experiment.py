@@ -24,7 +24,7 @@ from tankguard.control.task import default_task
 from tankguard.recording import McapWriter, WriterOptions
 from tankguard.services.errors import ScenarioFileError
 from tankguard.services.in_process import run_in_process
-from tankguard.services.scenario import load_scenario, scenario_from_mapping
+from tankguard.services.scenario import HAND_CLEARANCE, load_scenario, scenario_from_mapping
 from tankguard.sim_robot import SimConfig
 
 from .conftest import OptimisedPlan
@@ -96,17 +96,30 @@ def test_live_and_offline_detection_of_a_human_collision_agree(
     )
 
 
-def test_a_part_that_would_appear_inside_the_arm_is_refused(
+def test_a_part_is_placed_where_the_arm_is_clear_of_it_or_refused(
     optimised_plan: OptimisedPlan,
 ) -> None:
     model = RobotModel()
     task = default_task(model=model)
     plan = load_plan(optimised_plan.path, task_hash=task.content_hash)
-    # Halfway through the approach, the arm has never been clear of a part standing there.
+    # Halfway through the approach, the arm has never been clear of a part standing on the
+    # path there: it stands farther back along its axis, and the arm is clear of it then.
     early = scenario_from_mapping({**_CHEST, "human": {**_CHEST_PART, "at": 0.5}}, "early")
+    part = early.sim_config(task, plan, model).human
+    assert part is not None
+    tcp = model.t_world_tcp(plan.q[round(part.arrive_s / plan.dt_s)])[:3, 3]
+    offset = np.array(part.position) - tcp
+    assert np.dot(offset, part.direction) < -0.01  # back along its axis, away from the arm
+    np.testing.assert_allclose(np.cross(offset, part.direction), 0.0, atol=1e-9)
+    q = plan.q[round(part.appear_s / plan.dt_s)]
+    assert np.linalg.norm(model.t_world_tcp(q)[:3, 3] - part.position) >= HAND_CLEARANCE
+    # An explicit place inside the arm all along is not moved: it is refused.
+    inside = {**_CHEST_PART, "position": [0.0, 0.0, 0.5], "direction": [1.0, 0.0, 0.0]}
+    del inside["phase"], inside["at"]
+    inside["arrive_s"] = 2.0
     with pytest.raises(ScenarioFileError, match="inside the arm") as info:
-        early.sim_config(task, plan, model)
-    assert info.value.key_path == "human.at"
+        scenario_from_mapping({"human": inside}, "inside").sim_config(task, plan, model)
+    assert info.value.key_path == "human.position"
     # Given a speed, the part enters from afar and is clear when it appears.
     moving = {"region": "hand", "constrained": False, "speed": 0.25, "phase": "approach", "at": 0.5}
     config = scenario_from_mapping({"human": moving}, "moving").sim_config(task, plan, model)

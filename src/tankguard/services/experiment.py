@@ -251,6 +251,11 @@ def run_battery(
     plan_path = plan_task(task).path
     plan = load_plan(plan_path, task_hash=task.content_hash)
     context = RunContext(battery.after_arrival_s, task, plan, plan_path, model, out, services)
+    for i, scenario in enumerate(battery.collisions):  # every placement, before any run
+        try:
+            scenario.sim_config(task, plan, model)
+        except ScenarioFileError as exc:
+            raise exc.within(f"scenarios[{i}]") from None
     training = battery.nominal[: battery.training]
     jobs = [(s, "training") for s in training] + [
         (s, "nominal") for s in battery.nominal[battery.training :]

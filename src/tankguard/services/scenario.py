@@ -21,7 +21,9 @@ On the path, the part stands (or arrives) where the plan's TCP is at that moment
 TCP's motion head-on unless a direction is given; it appears at the latest tick at which the
 plan's arm is still HAND_CLEARANCE from the hand and ARM_CLEARANCE from the arm's links, so it
 never appears inside the arm (a pad appearing in a link is struck by the contact solver, not by
-the robot's motion); a placement that is never clear is refused. Every error is a
+the robot's motion). A part on the path that the arm is never clear of stands farther back
+along its axis, ahead of the arm on its way, as far as it takes; an explicit place that is never
+clear is refused. Every error is a
 ScenarioFileError naming the key path (``human.speed``) and what was expected.
 """
 
@@ -57,6 +59,8 @@ HAND_CLEARANCE: Final = 0.18
 radius, the hand's half-width with open fingers (~0.1 m) and a margin."""
 _ARM: Final = tuple(f"panda_link{i}" for i in range(1, 9))
 _REACH_BELOW_TCP: Final = 0.1  # [m] a held peg's length beyond the TCP
+_SHIFTS: Final = 5
+_SHIFT_MARGIN: Final = 0.01  # [m] beyond what a placement fell short by, each shift
 
 _TOP_KEYS: Final = ("name", "seed", "mismatch", "human")
 _HUMAN_KEYS: Final = (
@@ -248,7 +252,21 @@ def _place(human: Mapping[str, Any], task: Task, plan: Plan, model: RobotModel) 
             direction = -velocity / np.linalg.norm(velocity)  # head-on
     appear = human.get("appear_s")
     if appear is None:
-        appear = _appear_time(position, direction, float(human["speed"]), arrive, plan, model)
+        speed = float(human["speed"])
+        appear, short = _appear_time(position, direction, speed, arrive, plan, model)
+        # A part on the path that the arm is never clear of stands farther back along its axis,
+        # ahead of the arm on its way, until it can appear clear (an explicit place is kept).
+        for _ in range(_SHIFTS if "position" not in human else 0):
+            if appear is not None:
+                break
+            position = position - direction / np.linalg.norm(direction) * (short + _SHIFT_MARGIN)
+            appear, short = _appear_time(position, direction, speed, arrive, plan, model)
+        if appear is None:
+            raise ScenarioFileError(
+                f"the part would appear inside the arm ({short:.3f} m too near even at its best "
+                "moment): place it elsewhere, give it a speed, or set appear_s",
+                "human.position" if "position" in human else "human.at",
+            )
     try:
         return HumanContact(
             region=BodyRegion(human["region"]),
@@ -270,10 +288,11 @@ def _appear_time(
     arrive: float,
     plan: Plan,
     model: RobotModel,
-) -> float:
+) -> tuple[float | None, float]:
     """The latest time (10 ms steps) the plan's arm is clear of the part (ARM_CLEARANCE,
-    HAND_CLEARANCE); ScenarioFileError if it never is (the part would appear inside the arm,
-    and the contact solver, not the robot's motion, would strike it)."""
+    HAND_CLEARANCE), or None if it never is (the part would appear inside the arm, and the
+    contact solver, not the robot's motion, would strike it); and by how much it fell short at
+    its best moment [m] (0 when clear)."""
     unit = direction / np.linalg.norm(direction)
     best = -np.inf
     t = arrive
@@ -281,14 +300,10 @@ def _appear_time(
         where = position - unit * speed * (arrive - t)
         clearance = _clearance(model, plan.q[min(round(t / plan.dt_s), plan.q.shape[0] - 1)], where)
         if clearance >= 0.0:
-            return t
+            return t, 0.0
         best = max(best, clearance)
         t -= 0.01
-    raise ScenarioFileError(
-        f"the part would appear inside the arm ({-best:.3f} m too near even at its best moment): "
-        "place it later in the phase, give it a speed, or set appear_s",
-        "human.at",
-    )
+    return None, -best
 
 
 def _clearance(model: RobotModel, q: np.ndarray, point: np.ndarray) -> float:
