@@ -146,7 +146,7 @@ def test_a_battery_directory_missing_its_index_or_budget_is_named(
 
 
 def test_the_battery_runs_over_the_services_too(
-    tmp_path: Path, optimised_plan: OptimisedPlan
+    battery: tuple[Path, dict[str, Any]], tmp_path: Path
 ) -> None:
     source = tmp_path / "small.toml"
     source.write_text(_BATTERY, encoding="utf-8")
@@ -163,3 +163,9 @@ def test_the_battery_runs_over_the_services_too(
     (outcome,) = result["guarded_outcomes"]
     assert outcome["time_to_compliance_ms"] is not None
     assert outcome["force_to_move_n"] is None  # the probe is sim-only, in one process
+    # Lock-step over zenoh, the same sim and laws detect as they do in one process.
+    (in_process,) = battery[1]["collision_runs"]
+    for name, value in in_process["latency_ms"].items():
+        assert (value is None) == (collision["latency_ms"][name] is None), name
+        if value is not None:
+            assert collision["latency_ms"][name] == pytest.approx(value, abs=5.0), name
