@@ -10,12 +10,12 @@ import pytest
 
 from tankguard.control.cartesian_impedance import (
     BaselineController,
-    peg_com_in_tcp,
     relative_pose,
     spring_joint_torque,
 )
 from tankguard.control.errors import TaskFileError
 from tankguard.control.law import ControlLaw
+from tankguard.control.payload import peg_com_in_tcp
 from tankguard.control.robot_model import RobotModel
 from tankguard.control.spatial_spring import SpatialSpring
 from tankguard.control.task import GripperActionKind, Task, parse_task, phase_joint_positions

@@ -15,6 +15,7 @@ from tankguard.control.energy_budget import (
 )
 from tankguard.control.errors import ControlError
 from tankguard.control.guarded import KINETIC_ENERGY_THRESHOLD_J, GuardedController
+from tankguard.control.payload import PayloadGravity
 from tankguard.control.plan import Plan
 from tankguard.control.reaction import GuardMode
 from tankguard.control.robot_model import RobotModel
@@ -123,9 +124,15 @@ def test_leaving_the_calibration_is_detected_drained_then_compliant(
     assert compliant.kinetic_energy < KINETIC_ENERGY_THRESHOLD_J
     assert tanks[compliant.seq - 1].kinetic_energy >= KINETIC_ENERGY_THRESHOLD_J
     states = list(_states(plan, push_from=10_000, rest_from=12_000))
+    # The peg is held from the grasp on: its gravity, which the robot does not add, is kept up.
+    payload = PayloadGravity(task, model, round(task.controller.baseline.payload_ramp * 1e9))
+    start = states[0].time
     for i in range(k, compliant.seq):
-        np.testing.assert_allclose(commands[i], -task.controller.b_drain * states[i].dq)
-    np.testing.assert_array_equal(np.array(commands[compliant.seq :]), 0.0)
+        hold = payload.torque(states[i].time - start, states[i].q)
+        np.testing.assert_allclose(commands[i], hold - task.controller.b_drain * states[i].dq)
+    assert np.abs(payload.torque(states[k].time - start, states[k].q)).max() > 0.01
+    for i in range(compliant.seq, len(commands)):
+        np.testing.assert_allclose(commands[i], payload.torque(states[i].time - start, states[i].q))
     # Decoupled: the tanks hold what they had, nothing is injected or drawn.
     frozen = np.array([t.energy for t in tanks[k:]])
     np.testing.assert_array_equal(frozen, np.tile(frozen[0], (len(frozen), 1)))

@@ -23,8 +23,9 @@ def test_the_modes_follow_the_behaviour_tree() -> None:
     assert next_mode(draining, False, 0.0, _T) is compliant
     assert next_mode(compliant, True, 5.0, _T) is compliant  # a push does not restart a drain
     assert next_mode(GuardMode.MONITORING, True, 5.0, _T) is GuardMode.MONITORING
-    tau, dq = np.arange(7.0), np.full(7, 0.5)
-    np.testing.assert_array_equal(reaction_torque(coupled, tau, dq, 40.0), tau)
-    np.testing.assert_array_equal(reaction_torque(GuardMode.MONITORING, tau, dq, 40.0), tau)
-    np.testing.assert_array_equal(reaction_torque(draining, tau, dq, 40.0), -40.0 * dq)
-    np.testing.assert_array_equal(reaction_torque(compliant, tau, dq, 40.0), np.zeros(7))
+    tau, dq, hold = np.arange(7.0), np.full(7, 0.5), np.linspace(-0.3, 0.3, 7)
+    np.testing.assert_array_equal(reaction_torque(coupled, tau, dq, 40.0, hold), tau)
+    np.testing.assert_array_equal(reaction_torque(GuardMode.MONITORING, tau, dq, 40.0, hold), tau)
+    # Reacting, the held payload's gravity (which the robot does not add) is kept up.
+    np.testing.assert_array_equal(reaction_torque(draining, tau, dq, 40.0, hold), hold - 40.0 * dq)
+    np.testing.assert_array_equal(reaction_torque(compliant, tau, dq, 40.0, hold), hold)

@@ -14,13 +14,13 @@ The public API, by concept (each its own module):
 
 from tankguard.control.cartesian_impedance import (
     BaselineController,
-    peg_com_in_tcp,
     relative_pose,
     spring_joint_torque,
 )
 from tankguard.control.errors import ControlError, TaskFileError, UnreachablePoseError
 from tankguard.control.joint_impedance import HoldPose, joint_impedance
 from tankguard.control.law import ControlLaw
+from tankguard.control.payload import peg_com_in_tcp
 from tankguard.control.robot_model import (
     GRAVITY,
     IK_ORIENTATION_TOLERANCE,

@@ -30,10 +30,10 @@ from typing import Final
 
 import numpy as np
 
-from tankguard.control.payload import PayloadSchedule
+from tankguard.control.payload import PayloadGravity
 from tankguard.control.robot_model import RobotModel
 from tankguard.control.spatial_spring import SpatialSpring
-from tankguard.control.task import GripperAction, GripperActionKind, Task, phase_joint_positions
+from tankguard.control.task import GripperAction, Task, phase_joint_positions
 from tankguard.control.timeline import PhaseTimeline
 from tankguard.control.virtual_frame import VirtualFrameSample, VirtualFrameTrajectory
 from tankguard.protocol.messages import RobotState
@@ -41,7 +41,6 @@ from tankguard.protocol.robot import NUM_JOINTS, Q_START, TAU_MAX, Vector
 
 __all__ = [
     "BaselineController",
-    "peg_com_in_tcp",
     "posture_reference",
     "relative_pose",
     "spring_joint_torque",
@@ -50,22 +49,6 @@ __all__ = [
 # Regularises J J^T of the null-space projector near singularities; J's singular values are
 # O(0.1-1) m in the task's workspace, so it changes nothing there.
 _PROJECTOR_DAMPING: Final = 1e-6
-
-
-def peg_com_in_tcp(task: Task) -> tuple[float, float, float]:
-    """The peg's centre of mass in the TCP frame when grasped at the task's grasp pose [m].
-
-    The grasp pose is the pose of the phase whose gripper action is the first grasp; the peg
-    stands upright on its stand until then, so its centre is half its length above its base.
-    """
-    for phase in task.phases:
-        if phase.gripper is not None and phase.gripper.action is GripperActionKind.GRASP:
-            pose = task.pose(phase.pose)
-            base = np.array(task.environment.peg_base)
-            centre = base + np.array([0.0, 0.0, task.environment.peg_length / 2])
-            com = pose.rotation().T @ (centre - np.array(pose.position))
-            return (float(com[0]), float(com[1]), float(com[2]))
-    return (0.0, 0.0, 0.0)
 
 
 def relative_pose(T_world_v: Vector, T_world_n: Vector) -> Vector:
@@ -119,7 +102,6 @@ class BaselineController:
         parameters = task.controller.baseline
         self._task = task
         self._model = model.with_payload(0.0, (0.0, 0.0, 0.0))
-        self._loaded = model.with_payload(task.environment.peg_mass, peg_com_in_tcp(task))
         self._timeline = PhaseTimeline(task)
         self._spring = SpatialSpring.diagonal(
             parameters.rotational_stiffness, parameters.translational_stiffness
@@ -135,7 +117,7 @@ class BaselineController:
         self._max_step = parameters.max_torque_step
         self._targets = [task.baseline_pose(i).transform() for i in range(len(task.phases))]
         self._postures = phase_joint_positions(task, self._model, q_start, baseline=True)
-        self._payload = PayloadSchedule(self._timeline, round(parameters.payload_ramp * 1e9))
+        self._payload = PayloadGravity(task, model, round(parameters.payload_ramp * 1e9))
         self._tau_max = np.array(TAU_MAX)
         self._projector_damping = _PROJECTOR_DAMPING * np.eye(6)
         self.reset()
@@ -216,9 +198,7 @@ class BaselineController:
             jacobian @ jacobian.T + self._projector_damping, jacobian @ tau_posture
         )
 
-        weight = self.payload_weight(t)
-        if weight > 0.0:
-            tau += weight * (self._loaded.gravity(q) - self._model.gravity(q))
+        tau += self._payload.torque(t, q)
 
         np.clip(tau, -self._tau_max, self._tau_max, out=tau)
         self._tau += np.clip(tau - self._tau, -self._max_step, self._max_step)

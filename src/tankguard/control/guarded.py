@@ -19,6 +19,7 @@ import numpy as np
 from tankguard.control.energy_budget import EnergyBudget, plan_content_hash
 from tankguard.control.energy_tank import EnergyTanks
 from tankguard.control.errors import ControlError
+from tankguard.control.payload import PayloadGravity
 from tankguard.control.plan import Plan
 from tankguard.control.reaction import GuardMode, next_mode, reaction_torque
 from tankguard.control.robot_model import RobotModel
@@ -70,6 +71,8 @@ class GuardedController:
         self._budget = budget
         self._model = model
         self._b_drain = task.controller.b_drain
+        ramp_ns = round(task.controller.baseline.payload_ramp * 1e9)  # the plan's schedule
+        self._payload = PayloadGravity(task, model, ramp_ns)
         self._threshold = kinetic_energy_threshold
         energy = budget.initial_energy if budget is not None else task.controller.e_tf
         self._tanks = EnergyTanks(energy)
@@ -155,7 +158,9 @@ class GuardedController:
             drawn_power=flows.drawn,
             kinetic_energy=kinetic,
         )
-        return reaction_torque(mode, tau_c, state.dq, self._b_drain)
+        reacting = mode in (GuardMode.DRAINING, GuardMode.COMPLIANT)
+        hold = self._payload.torque(elapsed, state.q) if reacting else self._no_power
+        return reaction_torque(mode, tau_c, state.dq, self._b_drain, hold)
 
     def _event(
         self,

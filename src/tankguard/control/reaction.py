@@ -6,9 +6,11 @@ Fig. 5's tree, read as modes:
 - any tank outside its bounds: decouple the tanks (u = 0, U = 0) for good, then select on the
   arm's kinetic energy 1/2 dq^T M dq:
   - DRAINING while it is at or above the threshold: tau = -B_drain dq, gravity compensated
-    (by FCI, which adds g(q) to every command);
-  - COMPLIANT once it falls below: gravity compensation only, a zero command on FCI. Compliance
-    is latched, so pushing the arm away afterwards does not start a new drain.
+    (FCI adds the gravity of what its model knows to every command; the held payload's, which
+    it does not know, is the controller's to add: `hold`);
+  - COMPLIANT once it falls below: gravity compensation only, `hold` on FCI (zero with nothing
+    held). Compliance is latched, so pushing the arm away afterwards does not start a new
+    drain.
 - MONITORING: the reaction disabled (calibration runs): tau_c is sent whatever the tanks say.
 
 A behaviour tree library would say the same with more machinery: py_trees measured ~90 us a
@@ -19,9 +21,7 @@ from __future__ import annotations
 
 from enum import IntEnum
 
-import numpy as np
-
-from tankguard.protocol.robot import NUM_JOINTS, Vector
+from tankguard.protocol.robot import Vector
 
 __all__ = ["GuardMode", "next_mode", "reaction_torque"]
 
@@ -46,11 +46,14 @@ def next_mode(
     return GuardMode.COMPLIANT if kinetic_energy < threshold else GuardMode.DRAINING
 
 
-def reaction_torque(mode: GuardMode, tau_c: Vector, dq: Vector, b_drain: float) -> Vector:
-    """The torque to command in a mode [N m], without gravity (FCI adds it)."""
+def reaction_torque(
+    mode: GuardMode, tau_c: Vector, dq: Vector, b_drain: float, hold: Vector
+) -> Vector:
+    """The torque to command in a mode [N m], without the arm's gravity (FCI adds it); hold:
+    the held payload's gravity torque, which FCI does not add (tau_c has it already)."""
     if mode is GuardMode.DRAINING:
-        drain: Vector = -b_drain * dq
+        drain: Vector = hold - b_drain * dq
         return drain
     if mode is GuardMode.COMPLIANT:
-        return np.zeros(NUM_JOINTS)
+        return hold.copy()
     return tau_c

@@ -13,8 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from tankguard.control.cartesian_impedance import peg_com_in_tcp, posture_reference
-from tankguard.control.payload import PayloadSchedule
+from tankguard.control.cartesian_impedance import posture_reference
+from tankguard.control.payload import PayloadSchedule, peg_com_in_tcp
 from tankguard.control.planning.problem import (
     PlanningProblem,
     PlateContact,
