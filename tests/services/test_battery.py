@@ -31,6 +31,9 @@ training = 1
 name = "chest_approach"
 seed = 210
 human = { region = "chest", constrained = true, speed = 0.0, phase = "approach", at = 0.8 }
+[[scenarios]]
+name = "chest_descend"
+human = { region = "chest", constrained = true, speed = 0.0, phase = "descend", at = 0.5 }
 """
 
 
@@ -52,6 +55,11 @@ def test_one_training_run_gives_the_tanks_the_floor_and_offline_equals_live(
     runs = out / "runs"
     index = json.loads((runs / INDEX_FILE).read_text(encoding="utf-8"))
     assert [e["kind"] for e in index["runs"]] == ["training", "nominal", "blind", "guarded"]
+    # Head-on under the descending hand is inside the peg's stand: refused, the rest still ran.
+    (refused,) = result["refused_scenarios"]
+    assert refused["name"] == "chest_descend"
+    assert "scenarios[1].human.at" in refused["reason"]
+    assert "inside the arm, the peg or the scene" in refused["reason"]
     # One training run has no spread: the bounds are the floor alone, E_TF -/+ 1 mJ.
     budget = load_budget(runs / BUDGET_FILE)
     np.testing.assert_allclose(0.5 * (budget.upper - budget.lower), TANK_FLOOR_J)

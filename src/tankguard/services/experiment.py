@@ -251,16 +251,20 @@ def run_battery(
     plan_path = plan_task(task).path
     plan = load_plan(plan_path, task_hash=task.content_hash)
     context = RunContext(battery.after_arrival_s, task, plan, plan_path, model, out, services)
-    for i, scenario in enumerate(battery.collisions):  # every placement, before any run
+    # Every placement before any run: one that cannot be placed is refused by name, and the
+    # battery goes on without it rather than losing the others.
+    placed, refused = [], []
+    for i, scenario in enumerate(battery.collisions):
         try:
             scenario.sim_config(task, plan, model)
+            placed.append(scenario)
         except ScenarioFileError as exc:
-            raise exc.within(f"scenarios[{i}]") from None
+            refused.append({"name": scenario.name, "reason": str(exc.within(f"scenarios[{i}]"))})
     training = battery.nominal[: battery.training]
     jobs = [(s, "training") for s in training] + [
         (s, "nominal") for s in battery.nominal[battery.training :]
     ]
-    jobs += [(s, kind) for s in battery.collisions for kind in ("blind", "guarded")]
+    jobs += [(s, kind) for s in placed for kind in ("blind", "guarded")]
     entries: list[dict[str, Any]] = []
     budget: EnergyBudget | None = None
     with Progress(disable=not progress) as bar:
@@ -271,7 +275,12 @@ def run_battery(
                 budget = training_budget(task, plan, runs, out / BUDGET_FILE)
             entries.append(run_job(context, scenario, kind, budget))
             bar.advance(job)
-    index = {"battery": battery.name, "training": battery.training, "runs": entries}
+    index = {
+        "battery": battery.name,
+        "training": battery.training,
+        "runs": entries,
+        "refused": refused,
+    }
     (out / INDEX_FILE).write_text(json.dumps(index, indent=1), encoding="utf-8")
     return report_battery(out)
 
@@ -346,6 +355,7 @@ class _BatteryRuns:
     blind: list[tuple[RunSignals, Scenario]]
     guarded: list[tuple[RunSignals, Scenario, ProbeRamp | None]]
     budget: EnergyBudget
+    refused: list[dict[str, str]]
 
 
 def _load(out: Path) -> _BatteryRuns:
@@ -379,6 +389,7 @@ def _load(out: Path) -> _BatteryRuns:
         blind=runs["blind"],
         guarded=runs["guarded"],
         budget=budget,
+        refused=list(index.get("refused", [])),
     )
 
 
@@ -444,6 +455,7 @@ def _comparison(runs: _BatteryRuns) -> dict[str, Any]:
         "nominal_judged": len(runs.judged),
         "collisions": len(blind),
         "collisions_without_contact": sum(run.onset_ns is None for run in blind),
+        "refused_scenarios": runs.refused,
         "tank_half_width_j": {
             "min": [round(float(x), 4) for x in half_width.min(axis=0)],
             "max": [round(float(x), 4) for x in half_width.max(axis=0)],
@@ -482,6 +494,8 @@ def _print(result: dict[str, Any], as_json: bool) -> None:
             str(row["median_peak_force_n"]),
         )
     Console().print(view)
+    for refusal in result["refused_scenarios"]:
+        print(f"refused: {refusal['name']}: {refusal['reason']}")
     if "page" in result:
         print(f"figures and table: {result['page']}")
 

@@ -19,11 +19,12 @@
 
 On the path, the part stands (or arrives) where the plan's TCP is at that moment, facing the
 TCP's motion head-on unless a direction is given; it appears at the latest tick at which the
-plan's arm is still HAND_CLEARANCE from the hand and ARM_CLEARANCE from the arm's links, so it
-never appears inside the arm (a pad appearing in a link is struck by the contact solver, not by
-the robot's motion). A part on the path that the arm is never clear of stands farther back
-along its axis, ahead of the arm on its way, as far as it takes; an explicit place that is never
-clear is refused. Every error is a
+plan's arm is still HAND_CLEARANCE from the hand and ARM_CLEARANCE from the arm's links, and
+the peg PEG_CLEARANCE while it stands on its stand, so it never appears inside them (a pad
+appearing in a link is struck by the contact solver, not by the robot's motion), and it is
+never inside the table, the stand or the block. A part on the
+path that is never clear stands farther back along its axis, ahead of the arm on its way, as far
+as it takes; an explicit place that is never clear is refused. Every error is a
 ScenarioFileError naming the key path (``human.speed``) and what was expected.
 """
 
@@ -41,15 +42,23 @@ import numpy as np
 
 from tankguard.control.plan import Plan
 from tankguard.control.robot_model import RobotModel
-from tankguard.control.task import Task
+from tankguard.control.task import GripperActionKind, Task
+from tankguard.control.timeline import PhaseTimeline
 from tankguard.protocol.body_regions import BodyRegion
 from tankguard.services.errors import ScenarioFileError
 from tankguard.sim_robot import SimConfig
 from tankguard.sim_robot.config import DEFAULT_PROFILE, MismatchProfile
 from tankguard.sim_robot.errors import SimRobotError
-from tankguard.sim_robot.human import HumanContact
+from tankguard.sim_robot.human import HUMAN_PAD_RADIUS, HumanContact
 
-__all__ = ["ARM_CLEARANCE", "HAND_CLEARANCE", "Scenario", "load_scenario", "scenario_from_mapping"]
+__all__ = [
+    "ARM_CLEARANCE",
+    "HAND_CLEARANCE",
+    "PEG_CLEARANCE",
+    "Scenario",
+    "load_scenario",
+    "scenario_from_mapping",
+]
 
 ARM_CLEARANCE: Final = 0.16
 """[m] a part appears at least this far from the arm's skeleton (the segments between its
@@ -59,6 +68,9 @@ HAND_CLEARANCE: Final = 0.18
 radius, the hand's half-width with open fingers (~0.1 m) and a margin."""
 _ARM: Final = tuple(f"panda_link{i}" for i in range(1, 9))
 _REACH_BELOW_TCP: Final = 0.1  # [m] a held peg's length beyond the TCP
+PEG_CLEARANCE: Final = 0.08
+"""[m] and this far from the peg's axis while it stands on its stand: the pad's radius, the
+peg's, and a margin (a body part touches what the robot moves, the peg too)."""
 _SHIFTS: Final = 5
 _SHIFT_MARGIN: Final = 0.01  # [m] beyond what a placement fell short by, each shift
 
@@ -253,18 +265,20 @@ def _place(human: Mapping[str, Any], task: Task, plan: Plan, model: RobotModel) 
     appear = human.get("appear_s")
     if appear is None:
         speed = float(human["speed"])
-        appear, short = _appear_time(position, direction, speed, arrive, plan, model)
-        # A part on the path that the arm is never clear of stands farther back along its axis,
-        # ahead of the arm on its way, until it can appear clear (an explicit place is kept).
+        scene = _Scene.of(task, plan, model)
+        appear, short = _appear_time(position, direction, speed, arrive, scene)
+        # A part on the path that is never clear stands farther back along its axis, ahead of
+        # the arm on its way, until it can appear clear (an explicit place is kept).
         for _ in range(_SHIFTS if "position" not in human else 0):
             if appear is not None:
                 break
             position = position - direction / np.linalg.norm(direction) * (short + _SHIFT_MARGIN)
-            appear, short = _appear_time(position, direction, speed, arrive, plan, model)
+            appear, short = _appear_time(position, direction, speed, arrive, scene)
         if appear is None:
             raise ScenarioFileError(
-                f"the part would appear inside the arm ({short:.3f} m too near even at its best "
-                "moment): place it elsewhere, give it a speed, or set appear_s",
+                f"the part would appear inside the arm, the peg or the scene ({short:.3f} m too "
+                "near even at its best moment): place it elsewhere, give it another direction "
+                "or a speed, or set appear_s",
                 "human.position" if "position" in human else "human.at",
             )
     try:
@@ -281,24 +295,79 @@ def _place(human: Mapping[str, Any], task: Task, plan: Plan, model: RobotModel) 
         raise ScenarioFileError(str(exc), "human") from None
 
 
+@dataclass(frozen=True)
+class _Scene:
+    """What a part must be clear of: the plan's arm; the peg while it stands on its stand
+    (until the grasp's end [s]: then it is in the hand), as its axis (base, top) [m]; and the
+    static scene, the table below its top and the stand's and block's boxes (centre, half
+    sizes) [m], which a body part cannot be inside even though the sim lets it pass."""
+
+    plan: Plan
+    model: RobotModel
+    peg: tuple[float, np.ndarray, np.ndarray]
+    table_height: float
+    boxes: tuple[tuple[np.ndarray, np.ndarray], ...]
+
+    @classmethod
+    def of(cls, task: Task, plan: Plan, model: RobotModel) -> _Scene:
+        world = task.environment
+        boxes = tuple(
+            (
+                np.array([xy[0], xy[1], world.table_height + size[2] / 2]),
+                np.array(size) / 2,
+            )
+            for xy, size in ((world.stand_xy, world.stand_size), (world.block_xy, world.block_size))
+        )
+        return cls(plan, model, _standing_peg(task), world.table_height, boxes)
+
+    def static_clearance(self, point: np.ndarray) -> float:
+        """[m] how much farther than the pad's radius the point is from the static scene."""
+        nearest = float(point[2]) - self.table_height
+        for centre, half in self.boxes:
+            outside = np.maximum(np.abs(point - centre) - half, 0.0)
+            nearest = min(nearest, float(np.linalg.norm(outside)))
+        return nearest - HUMAN_PAD_RADIUS - _SHIFT_MARGIN
+
+
+def _standing_peg(task: Task) -> tuple[float, np.ndarray, np.ndarray]:
+    world = task.environment
+    base = np.array(world.peg_base)
+    timeline = PhaseTimeline(task)
+    grasped = next(
+        (
+            end * 1e-9
+            for phase, end in zip(timeline.phases, timeline.ends_ns, strict=True)
+            if phase.gripper is not None and phase.gripper.action is GripperActionKind.GRASP
+        ),
+        0.0,
+    )
+    return grasped, base, base + np.array([0.0, 0.0, world.peg_length])
+
+
 def _appear_time(
-    position: np.ndarray,
-    direction: np.ndarray,
-    speed: float,
-    arrive: float,
-    plan: Plan,
-    model: RobotModel,
+    position: np.ndarray, direction: np.ndarray, speed: float, arrive: float, scene: _Scene
 ) -> tuple[float | None, float]:
-    """The latest time (10 ms steps) the plan's arm is clear of the part (ARM_CLEARANCE,
-    HAND_CLEARANCE), or None if it never is (the part would appear inside the arm, and the
-    contact solver, not the robot's motion, would strike it); and by how much it fell short at
+    """The latest time (10 ms steps) the scene is clear of the part (ARM_CLEARANCE,
+    HAND_CLEARANCE, PEG_CLEARANCE, the static scene), or None if it never is (the part would
+    appear inside the arm or the peg, and the contact solver, not the robot's motion, would
+    strike it; or inside the table, the stand or the block); and by how much it fell short at
     its best moment [m] (0 when clear)."""
     unit = direction / np.linalg.norm(direction)
+    plan = scene.plan
     best = -np.inf
     t = arrive
     while t >= 0.0:
         where = position - unit * speed * (arrive - t)
-        clearance = _clearance(model, plan.q[min(round(t / plan.dt_s), plan.q.shape[0] - 1)], where)
+        q = plan.q[min(round(t / plan.dt_s), plan.q.shape[0] - 1)]
+        # Where it stands once arrived, too: it moves from here to there.
+        clearance = min(
+            _clearance(scene.model, q, where),
+            scene.static_clearance(where),
+            scene.static_clearance(position),
+        )
+        grasped, base, top = scene.peg
+        if t < grasped:
+            clearance = min(clearance, _polyline_distance([base, top], where) - PEG_CLEARANCE)
         if clearance >= 0.0:
             return t, 0.0
         best = max(best, clearance)
