@@ -43,7 +43,9 @@ def test_a_blind_chest_collision_over_the_services_has_its_onset_and_signals(
     monitor = GuardedController(plan, task, None, model, react=False)
     run_in_process(monitor, SimConfig(seed=0, world=task.environment), calibration)
     budget = tmp_path / "budget.npz"
-    save_budget(calibrate([calibration], plan, initial_energy=task.controller.e_tf), budget)
+    # One calibration run has no spread: bounds of 5 mJ, a few times its noise, not 0.1 J.
+    one_run = calibrate([calibration], plan, initial_energy=task.controller.e_tf, margin=0.005)
+    save_budget(one_run, budget)
     scenario = scenario_from_mapping(_CHEST, "chest")
     sim = scenario.sim_config(task, plan, model)
     assert sim.human is not None

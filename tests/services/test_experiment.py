@@ -36,6 +36,7 @@ _CHEST_PART: dict[str, object] = {
     "at": 0.8,
 }
 _CHEST = {"name": "chest", "seed": 4, "human": _CHEST_PART}
+_MARGIN_J = 0.005
 
 
 def test_live_and_offline_detection_of_a_human_collision_agree(
@@ -48,7 +49,10 @@ def test_live_and_offline_detection_of_a_human_collision_agree(
     run_in_process(
         GuardedController(plan, task, None, model, react=False), world, tmp_path / "m.mcap"
     )
-    budget = calibrate([tmp_path / "m.mcap"], plan, initial_energy=task.controller.e_tf)
+    # One calibration run has no spread: bounds of 5 mJ, a few times its noise, not 0.1 J.
+    budget = calibrate(
+        [tmp_path / "m.mcap"], plan, initial_energy=task.controller.e_tf, margin=_MARGIN_J
+    )
     scenario = scenario_from_mapping(_CHEST, "chest")
     config = scenario.sim_config(task, plan, model)
     assert config.human is not None
