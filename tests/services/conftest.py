@@ -17,8 +17,16 @@ from typing import Any, TypeVar
 import pytest
 import zenoh
 
+from tankguard.analysis.calibration import calibrate
+from tankguard.control.energy_budget import EnergyBudget
+from tankguard.control.guarded import GuardedController
+from tankguard.control.plan import Plan
+from tankguard.control.robot_model import RobotModel
+from tankguard.control.task import Task
 from tankguard.protocol.codec import decode
 from tankguard.protocol.transport import Role, TransportConfig, free_loopback_endpoint, open_session
+from tankguard.services.in_process import run_in_process
+from tankguard.sim_robot import SimConfig
 
 M = TypeVar("M")
 WAIT_S = 30.0  # generous: a service imports MuJoCo and builds its model before it listens
@@ -55,6 +63,15 @@ def optimised_plan(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Optimis
         del os.environ["TANKGUARD_CACHE"]
     else:
         os.environ["TANKGUARD_CACHE"] = before
+
+
+def one_run_budget(plan: Plan, task: Task, model: RobotModel, directory: Path) -> EnergyBudget:
+    """The budget of one monitor-only run of plan on seed 0 (recorded in directory): one run has
+    no spread, so its bounds are 5 mJ, a few times its noise, rather than the 0.1 J margin."""
+    recording = directory / "calibration.mcap"
+    monitor = GuardedController(plan, task, None, model, react=False)
+    run_in_process(monitor, SimConfig(seed=0, world=task.environment), recording)
+    return calibrate([recording], plan, initial_energy=task.controller.e_tf, margin=0.005)
 
 
 @pytest.fixture

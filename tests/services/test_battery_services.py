@@ -8,10 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tankguard.analysis.calibration import calibrate
 from tankguard.analysis.detector_study import first_alarm, read_run
 from tankguard.control.energy_budget import save_budget
-from tankguard.control.guarded import GuardedController
 from tankguard.control.plan import load_plan
 from tankguard.control.robot_model import RobotModel
 from tankguard.control.task import default_task
@@ -19,11 +17,10 @@ from tankguard.protocol.transport import free_loopback_endpoint
 from tankguard.services.battery_services import run_over_services
 from tankguard.services.config_file import dump_toml
 from tankguard.services.errors import ServiceConfigError
-from tankguard.services.in_process import run_in_process
 from tankguard.services.scenario import scenario_from_mapping
 from tankguard.sim_robot import SimConfig
 
-from .conftest import OptimisedPlan
+from .conftest import OptimisedPlan, one_run_budget
 
 _CHEST = {
     "name": "chest",
@@ -39,13 +36,8 @@ def test_a_blind_chest_collision_over_the_services_has_its_onset_and_signals(
     model = RobotModel()
     task = default_task(model=model)
     plan = load_plan(optimised_plan.path, task_hash=task.content_hash)
-    calibration = tmp_path / "calibration.mcap"
-    monitor = GuardedController(plan, task, None, model, react=False)
-    run_in_process(monitor, SimConfig(seed=0, world=task.environment), calibration)
     budget = tmp_path / "budget.npz"
-    # One calibration run has no spread: bounds of 5 mJ, a few times its noise, not 0.1 J.
-    one_run = calibrate([calibration], plan, initial_energy=task.controller.e_tf, margin=0.005)
-    save_budget(one_run, budget)
+    save_budget(one_run_budget(plan, task, model, tmp_path), budget)
     scenario = scenario_from_mapping(_CHEST, "chest")
     sim = scenario.sim_config(task, plan, model)
     assert sim.human is not None

@@ -7,7 +7,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tankguard.analysis.calibration import calibrate
 from tankguard.analysis.detector_study import IncompleteRunError, first_alarm, read_run
 from tankguard.analysis.guard_report import guard_report
 from tankguard.control.detection import (
@@ -25,9 +24,8 @@ from tankguard.recording import McapWriter, WriterOptions
 from tankguard.services.errors import ScenarioFileError
 from tankguard.services.in_process import run_in_process
 from tankguard.services.scenario import HAND_CLEARANCE, load_scenario, scenario_from_mapping
-from tankguard.sim_robot import SimConfig
 
-from .conftest import OptimisedPlan
+from .conftest import OptimisedPlan, one_run_budget
 
 _CHEST_PART: dict[str, object] = {
     "region": "chest",
@@ -36,7 +34,6 @@ _CHEST_PART: dict[str, object] = {
     "at": 0.8,
 }
 _CHEST = {"name": "chest", "seed": 4, "human": _CHEST_PART}
-_MARGIN_J = 0.005
 
 
 def test_live_and_offline_detection_of_a_human_collision_agree(
@@ -45,14 +42,7 @@ def test_live_and_offline_detection_of_a_human_collision_agree(
     model = RobotModel()
     task = default_task(model=model)
     plan = load_plan(optimised_plan.path, task_hash=task.content_hash)
-    world = SimConfig(seed=0, world=task.environment)
-    run_in_process(
-        GuardedController(plan, task, None, model, react=False), world, tmp_path / "m.mcap"
-    )
-    # One calibration run has no spread: bounds of 5 mJ, a few times its noise, not 0.1 J.
-    budget = calibrate(
-        [tmp_path / "m.mcap"], plan, initial_energy=task.controller.e_tf, margin=_MARGIN_J
-    )
+    budget = one_run_budget(plan, task, model, tmp_path)
     scenario = scenario_from_mapping(_CHEST, "chest")
     config = scenario.sim_config(task, plan, model)
     assert config.human is not None
