@@ -48,8 +48,9 @@ __all__ = [
 
 TUNING_MARGIN: Final = 1.1
 TANK_FLOOR_J: Final = 0.001
-"""[J] the tanks' bounds are never narrower than this beyond E_TF: ~6 sigma of the random walk
-the sensors' noise alone gives a tank over the 30 s task."""
+"""[J] the tanks' bounds are never narrower than this beyond E_TF: by estimate ~6 sigma of the
+random walk that 1e-3 rad/s of velocity noise on ~1 N m of torque gives a tank over the 30 s
+task (0.17 mJ)."""
 DETECTION_WINDOW_NS: Final = 2_000_000_000
 _TANK_ZERO: Final = np.zeros(NUM_JOINTS)
 TUNED_SOURCES: Final = ("builtin", "observer")
