@@ -5,12 +5,14 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 from mcap.reader import make_reader
 from rosbags.highlevel import AnyReader
 from rosbags.interfaces import QosReliability
 
 from tankguard.protocol import codec
+from tankguard.protocol.messages import TorqueCommand
 from tankguard.recording import (
     DEFAULT_FLUSH_INTERVAL_NS,
     DURABILITY_NS,
@@ -125,6 +127,17 @@ def test_own_readers_give_log_time_order_and_counts(tmp_path: Path) -> None:
     with path.open("rb") as stream:
         publish = [m.publish_time for _, _, m in make_reader(stream).iter_messages()]
     assert sorted(publish) == sorted(t - 7 for t in times)
+
+
+def test_a_protocol_message_is_written_under_its_own_type(tmp_path: Path) -> None:
+    path = tmp_path / "typed.mcap"
+    command = TorqueCommand(seq=3, tau_d=np.arange(7.0))
+    with Writer(path) as writer:
+        writer.write_message(COMMAND_TOPIC, command, START_NS)
+    (message,) = read_messages(path)
+    assert message.typename == codec.typename_of(TorqueCommand)
+    assert message.payload == codec.encode(command)
+    np.testing.assert_array_equal(codec.decode(message.payload, TorqueCommand).tau_d, command.tau_d)
 
 
 def test_writes_hand_a_chunk_to_the_kernel_once_it_is_due(tmp_path: Path) -> None:

@@ -20,10 +20,11 @@ from typing import Final
 import numpy as np
 
 from tankguard.analysis.report import write_report
+from tankguard.bench.controller import synthetic_plan
 from tankguard.control.energy_budget import plan_content_hash
 from tankguard.control.plan import Plan, save_plan
 from tankguard.control.reaction import GuardMode
-from tankguard.protocol.codec import encode, typename_of
+from tankguard.control.task import default_task
 from tankguard.protocol.keys import RobotKeys
 from tankguard.protocol.messages import (
     GripperState,
@@ -44,21 +45,6 @@ _TICK_NS: Final = 1_000_000
 _DETECTED_TICK: Final = 20_000
 
 
-def _plan() -> Plan:
-    t = np.arange(3001)[:, None] * 0.01
-    phase = np.arange(NUM_JOINTS)[None, :]
-    q = 0.3 * np.sin(0.2 * t + phase)
-    return Plan(
-        task_hash="bench",
-        dt_s=0.01,
-        q=q,
-        dq=0.06 * np.cos(0.2 * t + phase),
-        tau_tb=2.0 * np.sin(0.5 * t + phase),
-        tau_gravity=np.zeros_like(q),
-        stiffness=np.ones((len(t), 3)),
-    )
-
-
 def write_guarded_run(path: Path, plan: Plan, ticks: int = TICKS) -> None:
     """A made-up guarded run of plan: ticks of every message a real one records."""
     keys = RobotKeys("panda")
@@ -66,18 +52,16 @@ def write_guarded_run(path: Path, plan: Plan, ticks: int = TICKS) -> None:
     plan_hash = plan_content_hash(plan)
     mode = GuardMode.COUPLED
     with McapWriter(path) as writer:
-
-        def put(key: str, message: object, time_ns: int) -> None:
-            writer.write(key, typename_of(type(message)), encode(message), time_ns)
-
         for seq in range(ticks):
             now = seq * _TICK_NS
             s = seq * 1e-3
             q = plan.sample(s).q + 1e-3 * rng.standard_normal(NUM_JOINTS)
             state = RobotState(seq=seq, time=now, q=q, dq=rng.standard_normal(NUM_JOINTS))
             state.o_t_ee[12:15] = (0.3 + 0.1 * np.sin(s), 0.1 * np.cos(s), 0.4)
-            put(keys.state, state, now)
-            put(keys.command, TorqueCommand(seq, rng.standard_normal(NUM_JOINTS)), now)
+            writer.write_message(keys.state, state, now)
+            writer.write_message(
+                keys.command, TorqueCommand(seq, rng.standard_normal(NUM_JOINTS)), now
+            )
             kinds = []
             if seq == 0:
                 kinds.append(SafetyEventKind.STARTED)
@@ -89,7 +73,7 @@ def write_guarded_run(path: Path, plan: Plan, ticks: int = TICKS) -> None:
                 kinds.append(SafetyEventKind.COMPLIANT)
             energy = 0.65 + 0.05 * np.sin(s + np.arange(NUM_JOINTS))
             band = np.full(NUM_JOINTS, 0.1)
-            put(
+            writer.write_message(
                 keys.tank_state,
                 TankState(
                     seq,
@@ -119,18 +103,20 @@ def write_guarded_run(path: Path, plan: Plan, ticks: int = TICKS) -> None:
                     plan_hash,
                     plan.task_hash,
                 )
-                put(keys.safety_events, event, now)
+                writer.write_message(keys.safety_events, event, now)
             if seq % 10 == 0:
-                put(keys.gripper_state, GripperState(now, 0.04, 0.08, seq > 5000), now)
+                writer.write_message(
+                    keys.gripper_state, GripperState(now, 0.04, 0.08, seq > 5000), now
+                )
             world = SimWorldTruth(
                 seq, now, 0.01, np.zeros(3), np.array([1.0, 0, 0, 0]), np.zeros(3)
             )
-            put(keys.sim_world_truth, world, now)
+            writer.write_message(keys.sim_world_truth, world, now)
 
 
 def run(repeats: int = 3) -> dict[str, float]:
     """Seconds to report on a 30 s run: in process and as the command."""
-    plan = _plan()
+    plan = synthetic_plan(default_task(check_reachable=False), dt_s=0.01)
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp)
         recording, plan_file = root / "run.mcap", root / "plan.npz"

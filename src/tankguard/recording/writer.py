@@ -244,6 +244,10 @@ class McapWriter:
 
     # -- writing ---------------------------------------------------------------------------
 
+    def write_message(self, topic: str, message: object, log_time_ns: int) -> None:
+        """Record one of the protocol's messages, CDR-encoded under its own type name."""
+        self.write(topic, codec.typename_of(type(message)), codec.encode(message), log_time_ns)
+
     def write(
         self,
         topic: str,

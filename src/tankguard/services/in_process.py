@@ -20,7 +20,7 @@ import numpy as np
 
 from tankguard.control.detection import Detection, Detector
 from tankguard.control.law import SafetyLaw, TaskLaw
-from tankguard.protocol.codec import decode, encode, typename_of
+from tankguard.protocol.codec import decode
 from tankguard.protocol.keys import RobotKeys
 from tankguard.protocol.messages import GripperGrasp, GripperMove, TorqueCommand
 from tankguard.recording import McapWriter, WriterOptions
@@ -56,16 +56,6 @@ class Push:
         return self.start_s <= t < self.start_s + self.duration_s
 
 
-class _Recording:
-    """Messages into the MCAP under the keys the services publish on, at robot time."""
-
-    def __init__(self, writer: McapWriter) -> None:
-        self._writer = writer
-
-    def put(self, key: str, message: object, time_ns: int) -> None:
-        self._writer.write(key, typename_of(type(message)), encode(message), time_ns)
-
-
 def run_in_process(
     law: TaskLaw,
     config: SimConfig,
@@ -86,20 +76,19 @@ def run_in_process(
     ticks = round(law.task.duration * 1000) if ticks is None else ticks
     pushing: set[int] = set()
     with McapWriter(output, WriterOptions(overwrite=True)) as writer:
-        record = _Recording(writer)
         state = backend.state
         for _ in range(ticks):
-            record.put(keys.state, state, state.time)
+            writer.write_message(keys.state, state, state.time)
             before = law.elapsed_ns
             command = TorqueCommand(seq=state.seq, tau_d=law.tick(state))
-            record.put(keys.command, command, state.time)
+            writer.write_message(keys.command, command, state.time)
             tanks = safety.tank_state if safety is not None else None
             for detector in detectors:
                 detector.update(state, tanks)
             if safety is not None and safety.tank_state is not None:
-                record.put(keys.tank_state, safety.tank_state, state.time)
+                writer.write_message(keys.tank_state, safety.tank_state, state.time)
                 for event in safety.take_events():
-                    record.put(keys.safety_events, event, state.time)
+                    writer.write_message(keys.safety_events, event, state.time)
             for action in law.events(before, law.elapsed_ns):
                 _start_gripper_action(backend, keys, request_payload(keys, action))
             now = {i for i, push in enumerate(pushes) if push.active(law.elapsed_ns)}
@@ -111,13 +100,13 @@ def run_in_process(
             state, _ = backend.step(command)
             backend.hand.poll()
             if state.seq % _GRIPPER_STATE_EVERY == 0:
-                record.put(keys.gripper_state, backend.hand.state(state.time), state.time)
+                writer.write_message(keys.gripper_state, backend.hand.state(state.time), state.time)
             world = backend.world_truth()
             if world is not None:
-                record.put(keys.sim_world_truth, world, state.time)
+                writer.write_message(keys.sim_world_truth, world, state.time)
             human = sim.human_truth()
             if human is not None:
-                record.put(keys.sim_human_truth, human, state.time)
+                writer.write_message(keys.sim_human_truth, human, state.time)
     return {detector.name: detector.first for detector in detectors}
 
 
