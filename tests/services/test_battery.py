@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from tankguard.analysis.detector_study import first_alarm, read_run
+from tankguard.analysis.detector_study import first_alarm, read_signals
 from tankguard.analysis.detector_table import TANK_FLOOR_J
 from tankguard.analysis.probe import ProbeRamp, force_to_move
 from tankguard.control.energy_budget import BudgetFileError, load_budget
@@ -73,7 +73,7 @@ def test_one_training_run_gives_the_tanks_the_floor_and_offline_equals_live(
         assert figure in page.read_text(encoding="utf-8"), figure
     # The live tank detector's first alarm in the blind run is the offline one.
     blind = next(e for e in index["runs"] if e["kind"] == "blind")
-    run = read_run(runs / blind["mcap"], RobotModel())
+    run = read_signals(runs / blind["mcap"], RobotModel())
     offline = first_alarm(run, "tank", np.zeros(7))
     live = blind["live_alarm_s"]["tank"]
     assert live is not None
@@ -111,7 +111,7 @@ def test_a_probe_that_never_moves_the_arm_gives_none(
     out, _ = battery
     index = json.loads((out / "runs" / INDEX_FILE).read_text(encoding="utf-8"))
     guarded = next(e for e in index["runs"] if e["kind"] == "guarded")
-    run = read_run(out / "runs" / guarded["mcap"], RobotModel())
+    run = read_signals(out / "runs" / guarded["mcap"], RobotModel())
     probe = ProbeRamp.from_mapping(guarded["probe"])
     assert force_to_move(run, probe) is not None
     # A probe after the run's end, or one that no tick falls in, finds nothing.
@@ -165,7 +165,7 @@ def test_the_battery_runs_over_the_services_too(
     (collision,) = result["collision_runs"]
     latency = collision["latency_ms"]["tank"]
     assert latency is not None
-    run = read_run(tmp_path / "runs" / blind["mcap"], RobotModel())
+    run = read_signals(tmp_path / "runs" / blind["mcap"], RobotModel())
     assert run.onset_ns is not None
     assert blind["live_alarm_s"]["tank"] == pytest.approx(run.onset_ns * 1e-9 + latency * 1e-3)
     (outcome,) = result["guarded_outcomes"]

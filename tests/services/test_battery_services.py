@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tankguard.analysis.detector_study import first_alarm, read_run
+from tankguard.analysis.detector_study import first_alarm, read_signals
 from tankguard.control.energy_budget import save_budget
 from tankguard.control.plan import load_plan
 from tankguard.control.robot_model import RobotModel
@@ -56,7 +56,7 @@ def test_a_blind_chest_collision_over_the_services_has_its_onset_and_signals(
         output=output,
         endpoint=free_loopback_endpoint(),
     )
-    run = read_run(output, model)
+    run = read_signals(output, model)
     assert run.onset_ns is not None
     assert run.onset_ns < arrive * 1e9 + 0.1e9  # the TCP meets the chest about when planned
     assert run.contact_force.max() > 10.0

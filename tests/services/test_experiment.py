@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tankguard.analysis.detector_study import IncompleteRunError, first_alarm, read_run
+from tankguard.analysis.detector_study import IncompleteRunError, first_alarm, read_signals
 from tankguard.analysis.guard_report import guard_report
 from tankguard.control.detection import (
     FRANKA_ROS_THRESHOLDS,
@@ -62,7 +62,7 @@ def test_live_and_offline_detection_of_a_human_collision_agree(
             Detector("observer", MomentumObserver(model), thresholds["observer"]),
         ],
     )
-    run = read_run(tmp_path / "c.mcap", model)
+    run = read_signals(tmp_path / "c.mcap", model)
     assert run.onset_ns is not None
     assert run.contact_force.max() > 10.0
     for name, detection in live.items():
@@ -86,7 +86,7 @@ def test_live_and_offline_detection_of_a_human_collision_agree(
     assert report.first_detection_s is not None
     assert guarded["tank"] is not None
     assert guarded["tank"].time == first_alarm(
-        read_run(tmp_path / "g.mcap", model), "tank", thresholds["tank"]
+        read_signals(tmp_path / "g.mcap", model), "tank", thresholds["tank"]
     )
 
 
@@ -148,8 +148,8 @@ def test_a_foreign_or_truncated_recording_is_named(tmp_path: Path) -> None:
     with McapWriter(foreign, WriterOptions(overwrite=True)):
         pass
     with pytest.raises(IncompleteRunError, match="no tankguard_msgs/msg/RobotState"):
-        read_run(foreign, RobotModel())
+        read_signals(foreign, RobotModel())
     truncated = tmp_path / "truncated.mcap"
     truncated.write_bytes(b"\x89MCAP0\r\n" + b"\x00" * 10)
     with pytest.raises(Exception, match=r"(?i)mcap|damaged|truncated"):
-        read_run(truncated, RobotModel())
+        read_signals(truncated, RobotModel())

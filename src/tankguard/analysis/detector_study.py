@@ -45,7 +45,7 @@ __all__ = [
     "IncompleteRunError",
     "RunSignals",
     "first_alarm",
-    "read_run",
+    "read_signals",
     "signal_sources",
 ]
 
@@ -89,7 +89,7 @@ class RunSignals:
     detected_ns: int | None
 
 
-def read_run(path: str | os.PathLike[str], model: RobotModel) -> RunSignals:
+def read_signals(path: str | os.PathLike[str], model: RobotModel) -> RunSignals:
     """The signals of one recorded run; IncompleteRunError if it has no states or no tanks."""
     states: dict[int, RobotState] = {}
     tanks: dict[int, TankState] = {}

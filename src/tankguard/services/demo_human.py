@@ -21,7 +21,7 @@ from typing import Any, Final
 
 import numpy as np
 
-from tankguard.analysis.detector_study import read_run
+from tankguard.analysis.detector_study import read_signals
 from tankguard.analysis.detector_table import detector_rows, per_collision, tune
 from tankguard.analysis.probe import ProbeRamp
 from tankguard.control.energy_budget import EnergyBudget, load_budget, plan_content_hash
@@ -90,7 +90,7 @@ def demo_calibration(context: RunContext, recordings: Path) -> DemoCalibration:
     runs = [recordings / run_job(training_context, s, "training", None)["mcap"] for s in _TRAINING]
     entry.mkdir(parents=True, exist_ok=True)
     budget = training_budget(context.task, context.plan, runs, budget_path)
-    tuned = tune([read_run(path, context.model) for path in runs])
+    tuned = tune([read_signals(path, context.model) for path in runs])
     thresholds_path.write_text(
         json.dumps({source: values.tolist() for source, values in tuned.items()}),
         encoding="utf-8",
@@ -105,8 +105,8 @@ def demo_human_collision(
     runs = {
         kind: run_job(context, scenario, kind, calibration.budget) for kind in ("blind", "guarded")
     }
-    blind = read_run(context.out / runs["blind"]["mcap"], context.model)
-    guarded = read_run(context.out / runs["guarded"]["mcap"], context.model)
+    blind = read_signals(context.out / runs["blind"]["mcap"], context.model)
+    guarded = read_signals(context.out / runs["guarded"]["mcap"], context.model)
     (results,) = per_collision(detector_rows(calibration.tuned), [blind])
     probe = runs["guarded"]["probe"]
     return {

@@ -42,7 +42,7 @@ from rich.table import Table
 
 from tankguard.analysis.battery_figures import write_battery_figures, write_battery_page
 from tankguard.analysis.calibration import calibrate
-from tankguard.analysis.detector_study import RunSignals, read_run
+from tankguard.analysis.detector_study import RunSignals, read_signals
 from tankguard.analysis.detector_table import (
     TANK_FLOOR_J,
     TUNING_MARGIN,
@@ -54,18 +54,14 @@ from tankguard.analysis.detector_table import (
     tune,
 )
 from tankguard.analysis.probe import ProbeRamp, force_to_move
-from tankguard.control.detection import (
-    FRANKA_ROS_THRESHOLDS,
-    Detector,
-    ExternalTorqueSignal,
-    TankSignal,
-)
+from tankguard.analysis.run_data import read_run
 from tankguard.control.energy_budget import EnergyBudget, load_budget, save_budget
 from tankguard.control.guarded import GuardedController
 from tankguard.control.plan import Plan, load_plan
 from tankguard.control.robot_model import RobotModel
 from tankguard.control.task import Task, default_task
 from tankguard.protocol.body_regions import region_model
+from tankguard.protocol.messages import SafetyEventKind
 from tankguard.services.battery_services import run_over_services
 from tankguard.services.errors import ScenarioFileError
 from tankguard.services.in_process import Push, run_in_process
@@ -156,14 +152,6 @@ def load_battery(path: Path) -> Battery:
     )
 
 
-def _live_detectors() -> list[Detector]:
-    """What runs live beside the controller: the tanks and the built-in at its defaults."""
-    return [
-        Detector("tank", TankSignal(), np.zeros(7)),
-        Detector("builtin_franka_ros", ExternalTorqueSignal(), FRANKA_ROS_THRESHOLDS),
-    ]
-
-
 def training_budget(task: Task, plan: Plan, runs: list[Path], path: Path) -> EnergyBudget:
     """The tanks' budget from the monitor-only training runs, tuned as the other detectors,
     saved to path."""
@@ -192,14 +180,23 @@ def _pushes(probe: ProbeRamp) -> tuple[Push, ...]:
     )
 
 
+def _force_limit(scenario: Scenario) -> float:
+    """[N] ISO/TS 15066's transient force limit of the scenario's body part."""
+    assert scenario.human is not None, scenario.name
+    region = region_model(scenario.human["region"])
+    return region.force_limit(constrained=bool(scenario.human["constrained"]))
+
+
+def _peak_force(run: RunSignals) -> float:
+    """[N] the largest contact force on the body part (0 without contact), to 0.01 N."""
+    return round(float(run.contact_force.max()), 2) if run.contact_force.size else 0.0
+
+
 def collision_outcome(
     run: RunSignals, scenario: Scenario, probe: ProbeRamp | None
 ) -> dict[str, Any]:
     """The physical outcome of a guarded collision run (sim truth, evaluation only)."""
-    assert scenario.human is not None
-    region = region_model(scenario.human["region"])
-    limit = region.force_limit(constrained=bool(scenario.human["constrained"]))
-    peak = float(run.contact_force.max()) if run.contact_force.size else 0.0
+    limit, peak = _force_limit(scenario), _peak_force(run)
     energy = None
     if run.energy_transferred.size:
         times, values = run.energy_transferred[:, 0], run.energy_transferred[:, 1]
@@ -209,7 +206,7 @@ def collision_outcome(
     probe_ns = np.inf if probe is None else probe.start_s * 1e9
     return {
         "onset_s": None if onset is None else onset * 1e-9,
-        "peak_force_n": round(peak, 2),
+        "peak_force_n": peak,
         "force_limit_n": limit,
         "within_limit": peak <= limit,
         "energy_before_compliant_j": None if energy is None else round(energy, 4),
@@ -309,20 +306,13 @@ def run_job(
             ticks=ticks,
             output=mcap,
         )
-        live = _recorded_alarms(read_run(mcap, model))
     else:
         if kind == "guarded" and arrive is not None:
             probe = _probe(scenario, config, arrive)
         law = GuardedController(plan, task, budget, model, react=kind == "guarded")
-        detections = run_in_process(
-            law,
-            config,
-            mcap,
-            ticks=ticks,
-            pushes=() if probe is None else _pushes(probe),
-            detectors=_live_detectors(),
-        )
-        live = {k: None if v is None else v.time for k, v in detections.items()}
+        pushes = () if probe is None else _pushes(probe)
+        run_in_process(law, config, mcap, ticks=ticks, pushes=pushes)
+    live = _live_alarms(mcap)
     return {
         "name": scenario.name,
         "kind": kind,
@@ -335,12 +325,20 @@ def run_job(
     }
 
 
-def _recorded_alarms(run: RunSignals) -> dict[str, int | None]:
-    """[ns] what the services raised live: the controller's detection, the robot's own flags."""
-    flagged = np.flatnonzero(run.fci_collision)
+def _live_alarms(path: Path) -> dict[str, int | None]:
+    """[ns] what was raised live, as recorded: the controller's detection (its SafetyEvent) and
+    the robot's own collision flags (its reflex, at the task's thresholds)."""
+    run = read_run(path)
+    detected = next(
+        (e.time for e in run.events if e.kind == SafetyEventKind.COLLISION_DETECTED), None
+    )
+    states = run.states
+    flagged = np.flatnonzero(
+        states["joint_collision"].any(axis=1) | states["cartesian_collision"].any(axis=1)
+    )
     return {
-        "tank": run.detected_ns,
-        "builtin_franka_ros": int(run.time_ns[flagged[0]]) if flagged.size else None,
+        "tank": detected,
+        "robot_reflex": int(states["time"][flagged[0]]) if flagged.size else None,
     }
 
 
@@ -367,7 +365,7 @@ def _load(out: Path) -> _BatteryRuns:
     model = RobotModel()
     runs: dict[str, list[Any]] = {"training": [], "nominal": [], "blind": [], "guarded": []}
     for e in index["runs"]:
-        run = read_run(out / e["mcap"], model)
+        run = read_signals(out / e["mcap"], model)
         if e["kind"] in ("training", "nominal"):
             runs[e["kind"]].append(run)
             continue
@@ -398,7 +396,6 @@ def collision_row(
 ) -> dict[str, Any]:
     assert scenario.human is not None
     human = scenario.human
-    region = region_model(human["region"])
     return {
         "name": scenario.name,
         "region": human["region"],
@@ -406,8 +403,8 @@ def collision_row(
         "constrained": bool(human["constrained"]),
         "latency_ms": {name: r.latency_ms for name, r in results.items()},
         "early_alarm": {name: r.early for name, r in results.items()},
-        "peak_force_n": round(float(run.contact_force.max()), 2) if run.contact_force.size else 0.0,
-        "force_limit_n": region.force_limit(constrained=bool(human["constrained"])),
+        "peak_force_n": _peak_force(run),
+        "force_limit_n": _force_limit(scenario),
     }
 
 
