@@ -28,14 +28,14 @@ def peg_com_in_tcp(task: Task) -> tuple[float, float, float]:
     The grasp pose is the pose of the phase whose gripper action is the first grasp; the peg
     stands upright on its stand until then, so its centre is half its length above its base.
     """
-    for phase in task.phases:
-        if phase.gripper is not None and phase.gripper.action is GripperActionKind.GRASP:
-            pose = task.pose(phase.pose)
-            base = np.array(task.environment.peg_base)
-            centre = base + np.array([0.0, 0.0, task.environment.peg_length / 2])
-            com = pose.rotation().T @ (centre - np.array(pose.position))
-            return (float(com[0]), float(com[1]), float(com[2]))
-    return (0.0, 0.0, 0.0)
+    grasp = task.first_grasp()
+    if grasp is None:
+        return (0.0, 0.0, 0.0)
+    pose = task.phase_pose(grasp)
+    base = np.array(task.environment.peg_base)
+    centre = base + np.array([0.0, 0.0, task.environment.peg_length / 2])
+    com = pose.rotation().T @ (centre - np.array(pose.position))
+    return (float(com[0]), float(com[1]), float(com[2]))
 
 
 class PayloadSchedule:

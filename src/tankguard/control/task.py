@@ -693,6 +693,18 @@ class Task:
         phase = self.phases[index]
         return self.pose(phase.pose if phase.baseline_pose is None else phase.baseline_pose)
 
+    def first_grasp(self) -> int | None:
+        """The index of the phase whose gripper action is the first grasp (the peg stands on
+        its stand until that phase ends), None if none grasps."""
+        return next(
+            (
+                i
+                for i, phase in enumerate(self.phases)
+                if phase.gripper is not None and phase.gripper.action is GripperActionKind.GRASP
+            ),
+            None,
+        )
+
     @property
     def duration(self) -> float:
         """All phases together [s]."""

@@ -42,7 +42,7 @@ import numpy as np
 
 from tankguard.control.plan import Plan
 from tankguard.control.robot_model import RobotModel
-from tankguard.control.task import GripperActionKind, Task
+from tankguard.control.task import Task
 from tankguard.control.timeline import PhaseTimeline
 from tankguard.protocol.body_regions import BodyRegion
 from tankguard.services.errors import ScenarioFileError
@@ -332,15 +332,8 @@ class _Scene:
 def _standing_peg(task: Task) -> tuple[float, np.ndarray, np.ndarray]:
     world = task.environment
     base = np.array(world.peg_base)
-    timeline = PhaseTimeline(task)
-    grasped = next(
-        (
-            end * 1e-9
-            for phase, end in zip(timeline.phases, timeline.ends_ns, strict=True)
-            if phase.gripper is not None and phase.gripper.action is GripperActionKind.GRASP
-        ),
-        0.0,
-    )
+    grasp = task.first_grasp()
+    grasped = 0.0 if grasp is None else PhaseTimeline(task).ends_ns[grasp] * 1e-9
     return grasped, base, base + np.array([0.0, 0.0, world.peg_length])
 
 
@@ -355,16 +348,12 @@ def _appear_time(
     unit = direction / np.linalg.norm(direction)
     plan = scene.plan
     best = -np.inf
+    resting = scene.static_clearance(position)  # where it stands once arrived
     t = arrive
     while t >= 0.0:
         where = position - unit * speed * (arrive - t)
         q = plan.q[min(round(t / plan.dt_s), plan.q.shape[0] - 1)]
-        # Where it stands once arrived, too: it moves from here to there.
-        clearance = min(
-            _clearance(scene.model, q, where),
-            scene.static_clearance(where),
-            scene.static_clearance(position),
-        )
+        clearance = min(_clearance(scene.model, q, where), scene.static_clearance(where), resting)
         grasped, base, top = scene.peg
         if t < grasped:
             clearance = min(clearance, _polyline_distance([base, top], where) - PEG_CLEARANCE)
