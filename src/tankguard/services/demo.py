@@ -25,18 +25,13 @@ from tankguard.control.task import default_task
 from tankguard.services import planning, task_run
 from tankguard.services.demo_human import CHEST, demo_calibration, demo_human_collision
 from tankguard.services.experiment import RunContext
+from tankguard.services.tools import print_figures
 
 __all__ = ["run_demo"]
 
 
 def _step(text: str) -> None:
     print(text, flush=True)
-
-
-def _figures(figures: dict[str, Any]) -> None:
-    width = max(map(len, figures), default=0)
-    for key, value in figures.items():
-        print(f"  {key:>{width}}: {value}")
 
 
 def _detector_table(blind: dict[str, Any], guarded: dict[str, Any]) -> None:
@@ -57,7 +52,7 @@ def _detector_table(blind: dict[str, Any], guarded: dict[str, Any]) -> None:
     Console().print(view)
 
 
-def run_demo(output: Path, plan_figures: Any) -> int:
+def run_demo(output: Path) -> int:
     """The four steps, recordings beside output (the guarded nominal run)."""
     _step(
         "demo 1/4: the task-based optimisation of the thesis's peg-in-hole task (Fig. 7; "
@@ -66,7 +61,7 @@ def run_demo(output: Path, plan_figures: Any) -> int:
     model = RobotModel()
     task = default_task(model=model)
     outcome = planning.plan_task(task)
-    _figures(plan_figures(outcome))
+    print_figures(planning.plan_figures(outcome))
     recordings = output.parent
     context = RunContext(
         after_arrival_s=2.5,
@@ -83,7 +78,7 @@ def run_demo(output: Path, plan_figures: Any) -> int:
         "and the threshold detectors' thresholds (cached after the first run)"
     )
     calibration = demo_calibration(context, recordings / "demo-calibration")
-    _figures(
+    print_figures(
         {
             "budget": str(calibration.budget_path),
             "from_cache": calibration.from_cache,
@@ -102,14 +97,14 @@ def run_demo(output: Path, plan_figures: Any) -> int:
     )
     report, guard = task_run.run_guarded(config)
     print("\n".join(summarize(output).lines()))
-    _figures({**report.as_dict(), **guard.as_dict()})
+    print_figures({**report.as_dict(), **guard.as_dict()})
     _step(
         f"demo 4/4: a clamped chest in the path late in the approach ({CHEST.name}), in one "
         "process: blind for the detectors, then guarded, then a growing push on the hand"
     )
     collision = demo_human_collision(context, calibration)
     _detector_table(collision["blind"], collision["guarded"])
-    _figures(collision["guarded"])
+    print_figures(collision["guarded"])
     page = write_report(
         collision["recordings"]["guarded"], recordings / "demo-report", plan=outcome.plan
     )

@@ -12,13 +12,21 @@ import sys
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from tankguard.control.plan import PLAN_FORMAT_VERSION, Plan, load_plan, save_plan
 from tankguard.control.planning.optimiser import Progress, optimise
 from tankguard.control.planning.peg_in_hole import problem_from_task
 from tankguard.control.task import Task
 
-__all__ = ["PlanOutcome", "cache_dir", "cached_plan_path", "plan_task", "print_progress"]
+__all__ = [
+    "PlanOutcome",
+    "cache_dir",
+    "cached_plan_path",
+    "plan_figures",
+    "plan_task",
+    "print_progress",
+]
 
 
 def cache_dir() -> Path:
@@ -75,3 +83,22 @@ def plan_task(
     if output is not None and output.resolve() != cached.resolve():
         save_plan(plan, output)
     return PlanOutcome(plan, output or cached, from_cache)
+
+
+def plan_figures(outcome: PlanOutcome) -> dict[str, Any]:
+    """What `tankguard plan` reports of a plan."""
+    facts = outcome.plan.metadata
+    return {
+        "plan": str(outcome.path),
+        "from_cache": outcome.cached,
+        "status": facts["status"],
+        "iterations": facts["iterations"],
+        "solve_s": round(facts["solve_s"], 2),
+        "evaluation": facts["evaluation"],
+        "total_cost": round(facts["total_cost"], 6),
+        **{f"cost_{k}": round(v, 6) for k, v in facts["costs"].items()},
+        "phase_end_errors_mm": [round(e, 3) for e in facts["phase_end_errors_mm"]],
+        "peak_stiffness": {k: round(v, 1) for k, v in facts["peak_stiffness"].items()},
+        "peak_torque_rate": round(facts["peak_torque_rate"], 1),
+        "energy_tb_j": [round(float(e), 4) for e in outcome.plan.energy[-1]],
+    }

@@ -14,14 +14,13 @@ from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     from tankguard.control.plan import Plan
-    from tankguard.services import planning
 
-__all__ = ["add_parsers"]
+__all__ = ["add_parsers", "print_figures"]
 
 DEMO_RECORDING = Path("recordings/demo.mcap")
 
 
-def _print_figures(figures: Mapping[str, object], as_json: bool) -> None:
+def print_figures(figures: Mapping[str, object], as_json: bool = False) -> None:
     """One JSON object, or one aligned `name: value` line each."""
     if as_json:
         print(json.dumps(figures))
@@ -77,7 +76,7 @@ def _report(args: argparse.Namespace) -> int:
 def _demo(args: argparse.Namespace) -> int:
     from tankguard.services.demo import run_demo
 
-    return run_demo(args.output, plan_figures)
+    return run_demo(args.output)
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -100,27 +99,8 @@ def _run(args: argparse.Namespace) -> int:
         figures = report.as_dict()
         if config.controller == "monitor":
             figures.update(guard_report(config.output).as_dict())
-    _print_figures(figures, args.json)
+    print_figures(figures, args.json)
     return 0 if report.task_completed else 2
-
-
-def plan_figures(outcome: planning.PlanOutcome) -> dict[str, Any]:
-    """What `tankguard plan` reports of a plan."""
-    facts = outcome.plan.metadata
-    return {
-        "plan": str(outcome.path),
-        "from_cache": outcome.cached,
-        "status": facts["status"],
-        "iterations": facts["iterations"],
-        "solve_s": round(facts["solve_s"], 2),
-        "evaluation": facts["evaluation"],
-        "total_cost": round(facts["total_cost"], 6),
-        **{f"cost_{k}": round(v, 6) for k, v in facts["costs"].items()},
-        "phase_end_errors_mm": [round(e, 3) for e in facts["phase_end_errors_mm"]],
-        "peak_stiffness": {k: round(v, 1) for k, v in facts["peak_stiffness"].items()},
-        "peak_torque_rate": round(facts["peak_torque_rate"], 1),
-        "energy_tb_j": [round(float(e), 4) for e in outcome.plan.energy[-1]],
-    }
 
 
 def _plan(args: argparse.Namespace) -> int:
@@ -129,7 +109,7 @@ def _plan(args: argparse.Namespace) -> int:
 
     task = default_task() if args.task is None else load_task(args.task)
     outcome = planning.plan_task(task, output=args.output, force=args.force)
-    _print_figures(plan_figures(outcome), args.json)
+    print_figures(planning.plan_figures(outcome), args.json)
     return 0
 
 
@@ -174,7 +154,7 @@ def _bench(args: argparse.Namespace) -> int:
         "report": report_bench.run,
     }
     figures: dict[str, Any] = benches[args.which]()
-    _print_figures(figures, args.json)
+    print_figures(figures, args.json)
     return 0
 
 
