@@ -99,6 +99,8 @@ def test_the_mass_matrix_is_symmetric_positive_definite(model: RobotModel) -> No
         dq, tau = rng.normal(size=NUM_JOINTS), rng.normal(size=NUM_JOINTS)
         ddq = model.forward_dynamics(q, dq, tau)
         np.testing.assert_allclose(mass @ ddq + model.nonlinear_effects(q, dq), tau, atol=1e-9)
+        # The kinetic energy of the forward pass is the mass matrix's quadratic form.
+        assert model.kinetic_energy(q, dq) == pytest.approx(0.5 * dq @ mass @ dq, rel=1e-12)
 
 
 def test_a_payload_adds_the_gravity_of_a_point_mass_at_its_com(model: RobotModel) -> None:

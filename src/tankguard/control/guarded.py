@@ -132,7 +132,7 @@ class GuardedController:
         energy = self._tanks.energy
         outside = (energy < lower) | (energy > upper)
         out = bool(outside.any())
-        kinetic = 0.5 * float(state.dq @ self._model.mass(state.q) @ state.dq)
+        kinetic = self._model.kinetic_energy(state.q, state.dq)
         mode = next_mode(self._mode, out, kinetic, self._threshold)
 
         if not self._started:

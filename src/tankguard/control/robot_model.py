@@ -221,6 +221,10 @@ class RobotModel:
             mass = upper + np.triu(upper, 1).T
         return mass
 
+    def kinetic_energy(self, q: Vector, dq: Vector) -> float:
+        """1/2 dq^T M(q) dq [J], by pinocchio's forward pass: a fifth of building M(q)."""
+        return float(pin.computeKineticEnergy(self._model, self._data, q, dq))
+
     def nonlinear_effects(self, q: Vector, dq: Vector) -> Vector:
         """C(q, dq) dq + g(q) [N m]."""
         return np.array(pin.nonLinearEffects(self._model, self._data, q, dq))
