@@ -104,7 +104,7 @@ def run_in_process(
             world = backend.world_truth()
             if world is not None:
                 writer.write_message(keys.sim_world_truth, world, state.time)
-            human = sim.human_truth()
+            human = backend.human_truth()
             if human is not None:
                 writer.write_message(keys.sim_human_truth, human, state.time)
     return {detector.name: detector.first for detector in detectors}
