@@ -10,7 +10,13 @@ import pytest
 from tankguard.protocol.body_regions import BodyRegion
 from tankguard.protocol.environment import PegInHole
 from tankguard.protocol.robot import DEFAULT_LOWER_TORQUE_THRESHOLDS, Q_START
-from tankguard.sim_robot.config import DEFAULT_PROFILE, IDEAL_PROFILE, MismatchProfile, SimConfig
+from tankguard.sim_robot.config import (
+    DEFAULT_PROFILE,
+    IDEAL_PROFILE,
+    PANDA_PROFILE,
+    MismatchProfile,
+    SimConfig,
+)
 from tankguard.sim_robot.errors import SimConfigError, SimRobotError
 from tankguard.sim_robot.human import HumanContact
 from tankguard.sim_robot.mujoco_panda import Table
@@ -22,7 +28,7 @@ def test_defaults_are_the_documented_ones() -> None:
     assert config.rate_limit is True
     assert config.lowpass_cutoff_hz == 100.0
     assert config.lower_torque_thresholds == tuple(DEFAULT_LOWER_TORQUE_THRESHOLDS)
-    assert config.mismatch == DEFAULT_PROFILE
+    assert config.mismatch == PANDA_PROFILE
     assert isinstance(config.table, Table)
     assert IDEAL_PROFILE.q_noise == IDEAL_PROFILE.tau_j_noise == 0.0
     with pytest.raises(dataclasses.FrozenInstanceError):
@@ -62,7 +68,7 @@ def test_unknown_keys_list_the_valid_ones() -> None:
         assert name in str(info.value)
     with pytest.raises(SimConfigError, match="valid keys: profile, q_noise"):
         SimConfig.from_mapping({"mismatch": {"qnoise": 1.0}})
-    with pytest.raises(SimConfigError, match="valid profiles: default, ideal"):
+    with pytest.raises(SimConfigError, match="valid profiles: panda, default, ideal"):
         SimConfig.from_mapping({"mismatch": "perfect"})
     with pytest.raises(SimConfigError, match="unknown Table keys"):
         SimConfig.from_mapping({"table": {"z": 0.2}})

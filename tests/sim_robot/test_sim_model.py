@@ -13,7 +13,7 @@ from tankguard.protocol.description import panda_urdf_path
 from tankguard.protocol.environment import PegInHole
 from tankguard.protocol.messages import TorqueCommand
 from tankguard.protocol.robot import HAND_MAX_WIDTH, Q_MAX, Q_MIN, Q_START, TAU_MAX, TCP_FRAME
-from tankguard.sim_robot.config import IDEAL_PROFILE, SimConfig
+from tankguard.sim_robot.config import DEFAULT_PROFILE, IDEAL_PROFILE, SimConfig
 from tankguard.sim_robot.errors import FingerWidthError
 from tankguard.sim_robot.internal_model import InternalModel
 from tankguard.sim_robot.mujoco_panda import TCP_OFFSET, Table, build_panda
@@ -150,7 +150,8 @@ def test_the_arm_stops_hard_at_the_urdfs_joint_ranges() -> None:
 
 
 def test_default_scene_does_not_touch_the_robot_at_q_start() -> None:
-    robot = SimRobot(SimConfig())
+    # The model exact: under a zero command the arm stays where it is (a panda's drifts).
+    robot = SimRobot(SimConfig(mismatch=DEFAULT_PROFILE))
     assert robot.ground_truth().n_contacts == 0
     state = robot.state
     for _ in range(200):

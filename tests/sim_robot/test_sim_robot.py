@@ -19,7 +19,7 @@ from tankguard.protocol.robot import (
     Q_START,
     TAU_MAX,
 )
-from tankguard.sim_robot.config import IDEAL_PROFILE, SimConfig
+from tankguard.sim_robot.config import DEFAULT_PROFILE, IDEAL_PROFILE, SimConfig
 from tankguard.sim_robot.errors import (
     CollisionBehaviorError,
     CommandRefusedError,
@@ -290,7 +290,7 @@ def test_estimate_is_zero_at_rest_and_tracks_an_applied_wrench_ideal() -> None:
 
 
 def test_estimate_tracks_a_push_on_the_elbow_with_default_mismatch() -> None:
-    robot = SimRobot(SimConfig(seed=11, **QUIET))  # type: ignore[arg-type]
+    robot = SimRobot(SimConfig(seed=11, mismatch=DEFAULT_PROFILE, **QUIET))  # type: ignore[arg-type]
     state = run(robot, 200)
     assert np.abs(state.tau_ext_hat_filtered).max() < 0.5
     robot.apply_external_wrench("panda_link4", [0.0, 40.0, 0.0, 0.0, 0.0, 0.0])
@@ -508,7 +508,8 @@ def test_same_seed_is_bit_identical_and_another_seed_differs() -> None:
 def test_ground_truth_sees_the_hand_on_the_table() -> None:
     # Fingertips ~1.7 cm above the table at Q_START; the user PD lowers the TCP by 4 cm.
     table = Table(center=(0.4, 0.0), size=(0.4, 0.6), height=0.46)
-    robot = SimRobot(SimConfig(seed=6, table=table, **QUIET))  # type: ignore[arg-type]
+    # The model exact, so that the estimate is the truth but for the observer's lag.
+    robot = SimRobot(SimConfig(seed=6, table=table, mismatch=DEFAULT_PROFILE, **QUIET))  # type: ignore[arg-type]
     truth = robot.ground_truth()
     assert truth.n_contacts == 0
     assert truth.tau_ext.tolist() == [0.0] * 7

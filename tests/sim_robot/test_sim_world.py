@@ -19,7 +19,7 @@ import pytest
 from tankguard.protocol.environment import PegInHole
 from tankguard.protocol.messages import RobotState, TorqueCommand
 from tankguard.protocol.robot import Q_START
-from tankguard.sim_robot.config import SimConfig
+from tankguard.sim_robot.config import DEFAULT_PROFILE, SimConfig
 from tankguard.sim_robot.gripper import GripperResult, HandMotion
 from tankguard.sim_robot.internal_model import InternalModel
 from tankguard.sim_robot.mujoco_panda import Table, build_panda
@@ -33,6 +33,9 @@ QUIET = {  # the robot's reflex would stop every press: thresholds no test reach
     "upper_torque_thresholds": (500.0,) * 7,
     "lower_force_thresholds": (500.0,) * 6,
     "upper_force_thresholds": (500.0,) * 6,
+    # The world's physics, not the arm's: the model exact, so that the test's own controller
+    # puts the peg where it means to.
+    "mismatch": DEFAULT_PROFILE,
 }
 R_DOWN = np.diag([1.0, -1.0, -1.0])  # the TCP's orientation at Q_START: z down, x forward
 PEG_TOP = WORLD.peg_base[2] + WORLD.peg_length

@@ -49,8 +49,10 @@ __all__ = [
     "DEFAULT_PROFILE",
     "IDEAL_PROFILE",
     "MISMATCH_PROFILES",
+    "PANDA_PROFILE",
     "MismatchProfile",
     "SimConfig",
+    "profile_named",
 ]
 
 # libfranka treats a cutoff at or above 1 kHz as "no filter" (kMaxCutoffFrequency).
@@ -85,6 +87,16 @@ class MismatchProfile:
         payload_mass: true mass of a payload at the flange [kg].
         believed_payload_mass: the payload mass the robot's model assumes, m_load [kg].
         payload_com: centre of mass of both payloads in the flange frame, F_x_Cload [m].
+        link_mass_error: relative standard deviation of each link's (and the hand's) true
+            mass against the URDF's, which the robot's and the controller's models keep [-].
+        link_com_error: standard deviation of each true centre of mass's shift, per axis [m].
+        link_inertia_error: relative standard deviation of each true inertia tensor's scale.
+        robot_seed: which arm: seeds its links' errors, drawn once per robot
+            (sim_robot.inertial_errors), apart from the per-run noise.
+        tau_j_offset: the torque sensors' offsets, a standard deviation per joint [N m]; they
+            drift as an Ornstein-Uhlenbeck process of this stationary spread, from a draw of it
+            at the start of a run (sim_robot.sensor_offsets; robot and run seed).
+        tau_j_offset_time: the drift's time constant [s].
     """
 
     q_noise: float = 2e-5
@@ -96,6 +108,12 @@ class MismatchProfile:
     payload_mass: float = 0.0
     believed_payload_mass: float = 0.0
     payload_com: tuple[float, float, float] = (0.0, 0.0, 0.05)
+    link_mass_error: float = 0.0
+    link_com_error: float = 0.0
+    link_inertia_error: float = 0.0
+    robot_seed: int = 0
+    tau_j_offset: float = 0.0
+    tau_j_offset_time: float = 600.0
 
     @_checked
     def __post_init__(self) -> None:
@@ -108,6 +126,7 @@ class MismatchProfile:
             "friction_compensation",
             "payload_mass",
             "believed_payload_mass",
+            "tau_j_offset",
         ):
             object.__setattr__(
                 self, name, number(f"{owner}.{name}", getattr(self, name), minimum=0.0)
@@ -118,20 +137,44 @@ class MismatchProfile:
             number(f"{owner}.hand_mass_error", self.hand_mass_error, minimum=-0.5),
         )
         object.__setattr__(self, "payload_com", floats(f"{owner}.payload_com", self.payload_com, 3))
+        # Beyond these a draw is no longer an identified arm but another robot.
+        for name, most in (
+            ("link_mass_error", 0.5),
+            ("link_com_error", 0.05),
+            ("link_inertia_error", 0.5),
+        ):
+            value = number(f"{owner}.{name}", getattr(self, name), minimum=0.0)
+            if value > most:
+                raise SimConfigError(f"{owner}.{name} must be in [0, {most}], got {value}")
+            object.__setattr__(self, name, value)
+        object.__setattr__(
+            self, "robot_seed", integer(f"{owner}.robot_seed", self.robot_seed, minimum=0)
+        )
+        time = number(f"{owner}.tau_j_offset_time", self.tau_j_offset_time, minimum=0.0)
+        if time == 0.0:
+            raise SimConfigError(f"{owner}.tau_j_offset_time must be > 0 s, got {time}")
+        object.__setattr__(self, "tau_j_offset_time", time)
+
+    @property
+    def perturbs_links(self) -> bool:
+        """Whether the plant's links differ from the URDF."""
+        return bool(self.link_mass_error or self.link_com_error or self.link_inertia_error)
 
     @classmethod
     @_checked
-    def from_mapping(cls, mapping: Mapping[str, object]) -> MismatchProfile:
-        """From a TOML table; an optional key "profile" names the base (default: "default")."""
+    def from_mapping(cls, mapping: Mapping[str, object], base: str = "panda") -> MismatchProfile:
+        """From a TOML table; an optional key "profile" names the base (default: base)."""
         valid = ("profile", *(f.name for f in dataclasses.fields(cls)))
         reject_unknown(mapping, valid, "MismatchProfile")
         values = dict(mapping)
-        base = _profile_named(values.pop("profile", "default"))
-        fields = {f.name: getattr(base, f.name) for f in dataclasses.fields(base)}
+        base_profile = profile_named(values.pop("profile", base))
+        fields = {f.name: getattr(base_profile, f.name) for f in dataclasses.fields(base_profile)}
         return construct(cls, {**fields, **values})
 
 
 DEFAULT_PROFILE: Final = MismatchProfile()
+"""The sensors' noise and the joints' residual friction; the robot's model of its links exact
+(the default before PANDA_PROFILE, kept under its name "default")."""
 IDEAL_PROFILE: Final = MismatchProfile(
     q_noise=0.0,
     dq_noise=0.0,
@@ -143,13 +186,28 @@ IDEAL_PROFILE: Final = MismatchProfile(
     payload_mass=0.0,
     believed_payload_mass=0.0,
 )
+PANDA_PROFILE: Final = dataclasses.replace(
+    DEFAULT_PROFILE,
+    link_mass_error=0.03,
+    link_com_error=0.003,
+    link_inertia_error=0.07,
+    tau_j_offset=0.25,
+    tau_j_offset_time=600.0,
+)
+"""DEFAULT_PROFILE and a real arm's model error: per-link errors in the middle of an identified
+model's (mass 3 %, centre of mass 3 mm, inertia 7 %: 1-2 % of the gravity torques, as Gaz et
+al.'s 1.4 % residual against measured torques), torque-sensor offsets of 0.25 N m drifting over
+minutes. Calibrated so that the estimate's wrench at rest is of the order reported for real
+arms, about 2 N and 0.5 N m, pose dependent (README; `tankguard profile`)."""
 MISMATCH_PROFILES: Final[Mapping[str, MismatchProfile]] = {
+    "panda": PANDA_PROFILE,
     "default": DEFAULT_PROFILE,
     "ideal": IDEAL_PROFILE,
 }
 
 
-def _profile_named(name: object) -> MismatchProfile:
+def profile_named(name: object) -> MismatchProfile:
+    """The mismatch profile of this name; SimConfigError naming the valid ones."""
     if not isinstance(name, str) or name not in MISMATCH_PROFILES:
         raise SimConfigError(
             f"unknown mismatch profile {name!r}; valid profiles: {', '.join(MISMATCH_PROFILES)}"
@@ -163,9 +221,11 @@ class SimConfig:
 
     Attributes:
         seed: seeds the one numpy Generator of all noise; same seed, bit-identical runs.
-        mismatch: plant vs sensors vs the robot's model (see MismatchProfile). The default:
-            noise q 2e-5 rad, dq 1e-3 rad/s, tau_J 0.05 N m per tick; physical friction the
-            Gaz model, 80 % compensated; masses as believed. IDEAL_PROFILE: none of these.
+        mismatch: plant vs sensors vs the robot's model (see MismatchProfile). The default,
+            PANDA_PROFILE: noise q 2e-5 rad, dq 1e-3 rad/s, tau_J 0.05 N m per tick; physical
+            friction the Gaz model, 80 % compensated; the links' inertials off the URDF as an
+            identified model's are; drifting torque-sensor offsets. DEFAULT_PROFILE ("default"):
+            the same without the links' errors and offsets. IDEAL_PROFILE: none of these.
         q_init: initial joint positions, inside [Q_MIN, Q_MAX] [rad].
         finger_width_init: initial finger width, in [0, 0.08] [m].
         rate_limit: libfranka's limitRate on the commanded torques (1000 N m/s).
@@ -200,7 +260,7 @@ class SimConfig:
     """
 
     seed: int = 0
-    mismatch: MismatchProfile = DEFAULT_PROFILE
+    mismatch: MismatchProfile = PANDA_PROFILE
     q_init: tuple[float, ...] = tuple(float(x) for x in Q_START)
     finger_width_init: float = HAND_MAX_WIDTH
     rate_limit: bool = True
@@ -319,7 +379,7 @@ class SimConfig:
     def from_mapping(cls, mapping: Mapping[str, object]) -> SimConfig:
         """From a plain dict, e.g. a parsed TOML table; unknown keys raise SimConfigError.
 
-        mismatch may be a profile name ("default", "ideal") or a table of MismatchProfile
+        mismatch may be a profile name ("panda", "default", "ideal") or a table of MismatchProfile
         fields with an optional "profile" base; table may be a bool or a table of Table fields;
         world may be a bool (true: the default PegInHole) or a table of PegInHole fields, as
         the task file's [environment]; human a table of HumanContact fields (region by name).
@@ -332,7 +392,7 @@ class SimConfig:
         if "mismatch" in values:
             mismatch = values["mismatch"]
             if isinstance(mismatch, str):
-                values["mismatch"] = _profile_named(mismatch)
+                values["mismatch"] = profile_named(mismatch)
             elif isinstance(mismatch, Mapping):
                 values["mismatch"] = MismatchProfile.from_mapping(mismatch)
         if "table" in values:

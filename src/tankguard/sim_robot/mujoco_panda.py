@@ -38,6 +38,7 @@ from tankguard.sim_robot.contact_bits import (
 )
 from tankguard.sim_robot.errors import FingerWidthError, SimConfigError
 from tankguard.sim_robot.human import HumanContact, HumanIds, add_human, resolve_human
+from tankguard.sim_robot.inertial_errors import BodyError, apply_inertial_errors
 from tankguard.sim_robot.mujoco_bindings import MjData, MjModel, MjSpec, mujoco
 from tankguard.sim_robot.world import WorldIds, add_peg_in_hole, resolve_world
 
@@ -183,6 +184,7 @@ def panda_spec(
     floor: bool = True,
     world: PegInHole | None = None,
     human: HumanContact | None = None,
+    inertial_errors: dict[str, BodyError] | None = None,
 ) -> MjSpec:
     """An uncompiled mujoco.MjSpec of the Panda, its hand and (optionally) floor, table, world.
 
@@ -195,12 +197,15 @@ def panda_spec(
         world: the peg-in-hole world (world.add_peg_in_hole), or None. Its table is `table`:
             put it at world.table_height (SimConfig does).
         human: a human body part (human.add_human), or None.
+        inertial_errors: the true links' errors against the URDF (inertial_errors), or None.
     """
     spec = mujoco.MjSpec.from_string(_urdf_with_compiler())
     spec.modelname = "panda"
     spec.option.timestep = CONTROL_TIMESTEP
     _add_arm_motors(spec)
     _set_hand_mass(spec, hand_mass)
+    if inertial_errors is not None:
+        apply_inertial_errors(spec, inertial_errors)
     _add_payload(spec, payload_mass, payload_com)
     spec.body(TCP_FRAME).add_site(name=TCP_FRAME, pos=[0.0, 0.0, 0.0])
     _add_finger_drives(spec)
@@ -246,11 +251,11 @@ def _add_arm_motors(spec: MjSpec) -> None:
 
 
 def _set_hand_mass(spec: MjSpec, hand_mass: float) -> None:
-    """panda_hand's mass, its inertia scaled with it."""
+    """panda_hand's mass, its inertia scaled with it (the URDF's is a full tensor)."""
     hand = spec.body("panda_hand")
     scale = hand_mass / URDF_HAND_MASS
     hand.mass = hand_mass
-    hand.inertia = [float(value) * scale for value in hand.inertia]
+    hand.fullinertia = [float(value) * scale for value in hand.fullinertia]
 
 
 def _add_payload(spec: MjSpec, mass: float, com: tuple[float, float, float]) -> None:
@@ -368,6 +373,7 @@ def build_panda(
     floor: bool = True,
     world: PegInHole | None = None,
     human: HumanContact | None = None,
+    inertial_errors: dict[str, BodyError] | None = None,
 ) -> PandaModel:
     """Compile panda_spec(...) once and resolve its names to ids (arguments as panda_spec)."""
     spec = panda_spec(
@@ -378,6 +384,7 @@ def build_panda(
         floor=floor,
         world=world,
         human=human,
+        inertial_errors=inertial_errors,
     )
     model = spec.compile()
     world_ids = resolve_world(model, world) if world is not None else None

@@ -80,6 +80,7 @@ from tankguard.sim_robot.friction import GazFriction
 from tankguard.sim_robot.gripper import SimGripper
 from tankguard.sim_robot.ground_truth import GroundTruthProbe
 from tankguard.sim_robot.human import HumanDriver
+from tankguard.sim_robot.inertial_errors import draw_inertial_errors
 from tankguard.sim_robot.internal_model import InternalModel
 from tankguard.sim_robot.limits import LIMIT_ERRORS, LimitMonitor
 from tankguard.sim_robot.mujoco_bindings import mujoco
@@ -91,6 +92,7 @@ from tankguard.sim_robot.mujoco_panda import (
     finger_width,
 )
 from tankguard.sim_robot.observer import ExternalTorqueEstimator
+from tankguard.sim_robot.sensor_offsets import DriftingOffsets
 from tankguard.sim_robot.torque_processing import TorqueProcessor
 from tankguard.sim_robot.world_truth import WorldProbe, WorldTruth
 
@@ -140,8 +142,19 @@ class SimRobot:
         self._measure_first_state()
 
     def _build_models(self, config: SimConfig) -> None:
-        """The plant (the true masses, the scene) and the robot's model of itself."""
+        """The plant (the true masses, the scene) and the robot's model of itself (the URDF's
+        links, the believed hand and payload)."""
         mismatch = config.mismatch
+        links = (
+            draw_inertial_errors(
+                mismatch.robot_seed,
+                mismatch.link_mass_error,
+                mismatch.link_com_error,
+                mismatch.link_inertia_error,
+            )
+            if mismatch.perturbs_links
+            else None
+        )
         self._plant = build_panda(
             hand_mass=URDF_HAND_MASS + mismatch.hand_mass_error,
             payload_mass=mismatch.payload_mass,
@@ -150,6 +163,7 @@ class SimRobot:
             floor=config.floor,
             world=config.world,
             human=config.human,
+            inertial_errors=links,
         )
         self.model = InternalModel(
             hand_mass=URDF_HAND_MASS,
@@ -204,9 +218,21 @@ class SimRobot:
         self._human_truth: SimHumanTruth | None = None
 
     def _set_up_noise_and_friction(self, config: SimConfig) -> None:
-        """The sensors' noise (one seeded Generator) and the Gaz friction, true and compensated."""
+        """The sensors' noise (one seeded Generator), their offsets and the Gaz friction, true
+        and compensated."""
         mismatch = config.mismatch
         self._rng = np.random.default_rng(config.seed)
+        self._offsets = (
+            DriftingOffsets(
+                mismatch.tau_j_offset,
+                mismatch.tau_j_offset_time,
+                mismatch.robot_seed,
+                config.seed,
+                _DT,
+            )
+            if mismatch.tau_j_offset
+            else None
+        )
         self._noisy = (mismatch.q_noise, mismatch.dq_noise, mismatch.tau_j_noise) != (0, 0, 0)
         self._noise = np.zeros(3 * NUM_JOINTS)
         self._noise_std = np.repeat(
@@ -569,9 +595,12 @@ class SimRobot:
         return self._q_true + noise[:NUM_JOINTS], self._dq_true + noise[NUM_JOINTS : 2 * NUM_JOINTS]
 
     def _measure_torque(self) -> Vector:
-        if not self._noisy:
-            return self._tau_link.copy()
-        return self._tau_link + self._noise[2 * NUM_JOINTS :]
+        tau_j = (
+            self._tau_link + self._noise[2 * NUM_JOINTS :] if self._noisy else self._tau_link.copy()
+        )
+        if self._offsets is not None:
+            tau_j += self._offsets.advance()
+        return tau_j
 
     def _make_state(
         self, q: Vector, dq: Vector, tau_j: Vector, dtau_j: Vector, tau_ext: Vector

@@ -7,7 +7,9 @@ analysis reads both. It also offers what the robot-server does not: sim-only pus
 robot's bodies (Push: at chosen task times, an unplanned collision, a hand moving the arm; or
 until a condition on the robot's state, the battery's probe), and
 detectors (control.detection) run live on each tick's state and tanks, as a controller would.
-A human body part in the scene (SimConfig.human) has its truth recorded under sim/human_truth.
+A human body part in the scene (SimConfig.human) has its truth recorded under sim/human_truth;
+the contact truth (sim/ground_truth, as the robot-server publishes it) on request, as it costs
+a contact walk a tick.
 """
 
 from __future__ import annotations
@@ -82,9 +84,10 @@ def run_in_process(
     pushes: Sequence[Push] = (),
     detectors: Sequence[Detector] = (),
     robot: str = DEFAULT_ROBOT_NAME,
+    truth: bool = False,
 ) -> dict[str, Detection | None]:
-    """Run the law for ticks (None: the task's duration) and record the run to output; the
-    detectors' first alarms by name."""
+    """Run the law for ticks (None: the task's duration) and record the run to output (with
+    the contact truth if truth); the detectors' first alarms by name."""
     keys = RobotKeys(robot)
     backend = SimBackend(config)
     sim = backend.robot
@@ -119,6 +122,8 @@ def run_in_process(
             backend.hand.poll()
             if state.seq % _GRIPPER_STATE_EVERY == 0:
                 writer.write_message(keys.gripper_state, backend.hand.state(state.time), state.time)
+            if truth:
+                writer.write_message(keys.sim_ground_truth, backend.ground_truth(), state.time)
             world = backend.world_truth()
             if world is not None:
                 writer.write_message(keys.sim_world_truth, world, state.time)
