@@ -44,8 +44,9 @@ def _index() -> BatteryIndex:
             IndexEntry(
                 "chest",
                 "guarded",
-                "chest.guarded.mcap",
+                None,  # not kept: its signals only
                 210,
+                signals="chest.guarded.signals.npz",
                 mismatch={"friction_scale": 1.0},
                 human=_CHEST,
                 probe=probe,
@@ -67,6 +68,9 @@ def test_an_index_reads_back_as_the_records_it_was_written_from(tmp_path: Path) 
     assert guarded.probe.direction == (0.0, -1.0, 0.0)
     assert guarded.part.region == "chest"
     assert guarded.part.constrained
+    assert back.runs[0].mcap_in(tmp_path) == tmp_path / "nominal_100.training.mcap"
+    with pytest.raises(BatteryDirError, match=r"chest\.guarded kept no MCAP"):
+        guarded.mcap_in(tmp_path)
 
 
 def test_an_index_of_an_older_tool_may_lack_the_optional_keys() -> None:
@@ -106,7 +110,8 @@ def _set_entry(key: str, value: object) -> Callable[[JsonObject], None]:
     [
         (lambda raw: raw.pop("runs"), "index.json: no 'runs'"),
         (lambda raw: raw.update(training="one"), "'training': expected an integer"),
-        (_drop_key("mcap"), "runs[1]: no 'mcap'"),
+        (_drop_key("signals"), "runs[1]: neither an 'mcap' nor a 'signals' file"),
+        (_set_entry("signals", 3), "runs[1]: 'signals': expected a non-empty string"),
         (_drop_key("human"), "runs[1]: a guarded run needs its 'human'"),
         (_set_entry("kind", "judged"), "runs[1]: 'kind': expected one of"),
         (_set_entry("probe", {"start_s": 1.0}), "runs[1]: 'probe': no 'direction'"),

@@ -16,9 +16,10 @@ from tankguard.analysis.battery.detector_table import TANK_FLOOR_J
 from tankguard.analysis.battery.index import BUDGET_FILE, INDEX_FILE, BatteryDirError, read_index
 from tankguard.analysis.battery.probe import ProbeRamp, force_to_move
 from tankguard.analysis.battery.results import BatteryReport
+from tankguard.analysis.battery.signals_file import load_signals
 from tankguard.control.energy_budget import BudgetFileError, load_budget
 from tankguard.control.robot_model import RobotModel
-from tankguard.workflows.battery import run_battery
+from tankguard.workflows.battery import KeepRecordings, run_battery
 from tankguard.workflows.run_pool import dask_pool
 from tests.support.plans import OptimisedPlan
 
@@ -49,7 +50,7 @@ def battery(
     out = tmp_path_factory.mktemp("battery")
     source = out / "small.toml"
     source.write_text(_BATTERY, encoding="utf-8")
-    return out, run_battery(source, out / "runs", progress=False)
+    return out, run_battery(source, out / "runs", progress=False, keep=KeepRecordings.ALL)
 
 
 def test_one_training_run_gives_the_tanks_the_floor_and_offline_equals_live(
@@ -74,8 +75,18 @@ def test_one_training_run_gives_the_tanks_the_floor_and_offline_equals_live(
     budget = load_budget(runs / BUDGET_FILE)
     np.testing.assert_allclose(0.5 * (budget.upper - budget.lower), TANK_FLOOR_J)
     assert result.tank_half_width_j.max == (TANK_FLOOR_J,) * 7
-    # Recomputed offline from the MCAPs, the comparison is the one the run printed.
+    # Recomputed offline from the signals, the comparison is the one the run printed; the
+    # signals are the MCAPs' to the bit.
     assert compare(runs) == result
+    for entry in index.runs:
+        assert entry.signals is not None
+        saved = load_signals(runs / entry.signals)
+        recorded = read_signals(entry.mcap_in(runs), RobotModel())
+        for name, values in recorded.signals.items():
+            np.testing.assert_array_equal(saved.signals[name], values, err_msg=name)
+        np.testing.assert_array_equal(saved.time_ns, recorded.time_ns)
+        np.testing.assert_array_equal(saved.fci_collision, recorded.fci_collision)
+        assert (saved.onset_ns, saved.detected_ns) == (recorded.onset_ns, recorded.detected_ns)
     page = report.page
     assert page.is_file()
     for figure in ("roc.png", "latency.png", "forces.png", "summary.png"):
@@ -83,6 +94,7 @@ def test_one_training_run_gives_the_tanks_the_floor_and_offline_equals_live(
         assert figure in page.read_text(encoding="utf-8"), figure
     # The live tank detector's first alarm in the blind run is the offline one.
     blind = next(e for e in index.runs if e.kind == "blind")
+    assert blind.mcap is not None
     run = read_signals(runs / blind.mcap, RobotModel())
     offline = first_alarm(run, "tank", np.zeros(7))
     live = blind.live_alarm_s["tank"]
@@ -131,7 +143,7 @@ def test_a_probe_that_never_moves_the_arm_gives_none(
 ) -> None:
     out, _ = battery
     guarded = next(e for e in read_index(out / "runs").runs if e.kind == "guarded")
-    run = read_signals(out / "runs" / guarded.mcap, RobotModel())
+    run = read_signals(guarded.mcap_in(out / "runs"), RobotModel())
     probe = guarded.probe
     assert probe is not None
     assert force_to_move(run, probe) is not None
@@ -179,13 +191,15 @@ def test_the_battery_runs_over_the_services_too(
 ) -> None:
     source = tmp_path / "small.toml"
     source.write_text(_BATTERY, encoding="utf-8")
-    result = run_battery(source, tmp_path / "runs", progress=False, services=True).comparison
+    result = run_battery(
+        source, tmp_path / "runs", progress=False, services=True, keep=KeepRecordings.ALL
+    ).comparison
     blind = next(e for e in read_index(tmp_path / "runs").runs if e.kind == "blind")
     # Over the services, the live alarm is the controller's own detection, recorded.
     (collision,) = result.collision_runs
     latency = collision.latency_ms["tank"]
     assert latency is not None
-    run = read_signals(tmp_path / "runs" / blind.mcap, RobotModel())
+    run = read_signals(blind.mcap_in(tmp_path / "runs"), RobotModel())
     assert run.onset_ns is not None
     assert blind.live_alarm_s["tank"] == pytest.approx(run.onset_ns * 1e-9 + latency * 1e-3)
     (outcome,) = result.guarded_outcomes
@@ -211,7 +225,19 @@ def test_the_battery_runs_on_a_dask_cluster_with_the_same_table(
     assert [e.name for e in read_index(tmp_path / "runs").runs] == [
         e.name for e in read_index(battery[0] / "runs").runs
     ]
-    # Each run is the same seeded simulation wherever it runs: the same table.
+    # Each run is the same seeded simulation wherever it runs: the same table, from signals
+    # alone where a run told nothing (the default keeps the MCAPs of the training runs and of
+    # those a detector misses or alarms on).
+    runs = tmp_path / "runs"
+    for entry in read_index(runs).runs:
+        assert entry.signals is not None
+        assert (runs / entry.signals).is_file()
+        assert (entry.mcap is not None) == (runs / f"{entry.name}.{entry.kind}.mcap").is_file()
+    kept = {e.kind for e in read_index(runs).runs if e.mcap is not None}
+    assert "training" in kept
+    nominal = next(r for r in read_index(runs).runs if r.kind == "nominal")
+    any_false_alarm = any(d.false_alarms for d in on_cluster.detectors.values())
+    assert (nominal.mcap is not None) == any_false_alarm
     assert on_cluster.detectors == in_process.detectors
     assert on_cluster.collision_runs == in_process.collision_runs
     assert on_cluster.guarded_outcomes == in_process.guarded_outcomes

@@ -3,6 +3,7 @@ scenario files' rules, and a battery file's [[generate]] and counted [nominal]."
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import pytest
@@ -11,6 +12,7 @@ from tankguard.control.task_loader import default_task
 from tankguard.control.task_schema import Task
 from tankguard.protocol.body_regions import BodyRegion
 from tankguard.protocol.validation import ValidationError
+from tankguard.sim_robot.config import DEFAULT_PROFILE, IDEAL_PROFILE, PANDA_PROFILE
 from tankguard.workflows.battery import load_battery
 from tankguard.workflows.errors import ScenarioFileError
 from tankguard.workflows.scenario import scenario_from_mapping
@@ -124,4 +126,32 @@ def test_a_wrong_generate_table_in_a_battery_names_its_place(task: Task, tmp_pat
     path = tmp_path / "bad.toml"
     path.write_text(_BATTERY.replace("count = 40", "count = -1"), encoding="utf-8")
     with pytest.raises(ScenarioFileError, match=r"generate\[0\]\.count"):
+        load_battery(path, task)
+
+
+def test_a_batterys_profile_is_its_runs_base_and_the_command_line_wins(
+    task: Task, tmp_path: Path
+) -> None:
+    path = tmp_path / "b.toml"
+    path.write_text(
+        'profile = "default"\n[nominal]\ncount = 2\n'
+        "mismatch = [{}, { friction_scale = 0.9 }]\n"
+        "[[generate]]\ncount = 2\nseed = 1\n"
+        '[[scenarios]]\nname = "named"\nmismatch = "ideal"\n'
+        'human = { region = "hand", phase = "approach", at = 0.5 }\n',
+        encoding="utf-8",
+    )
+    battery = load_battery(path, task)
+    assert [s.mismatch for s in battery.nominal] == [
+        DEFAULT_PROFILE,
+        dataclasses.replace(DEFAULT_PROFILE, friction_scale=0.9),
+    ]
+    named, *drawn = battery.collisions
+    assert named.mismatch == IDEAL_PROFILE  # a run's own profile stays its own
+    assert [s.mismatch for s in drawn] == [DEFAULT_PROFILE] * 2
+    panda = load_battery(path, task, profile="panda")
+    assert panda.nominal[1].mismatch == dataclasses.replace(PANDA_PROFILE, friction_scale=0.9)
+    assert [s.mismatch for s in panda.collisions] == [IDEAL_PROFILE, PANDA_PROFILE, PANDA_PROFILE]
+    path.write_text('profile = "perfect"\n[nominal]\ncount = 2\n', encoding="utf-8")
+    with pytest.raises(ScenarioFileError, match=r"profile.*panda, default, ideal"):
         load_battery(path, task)

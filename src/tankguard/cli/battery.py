@@ -13,7 +13,7 @@ from rich.table import Table
 from tankguard.analysis.battery.comparison import report_battery, sweep_dir
 from tankguard.analysis.battery.results import BatteryReport
 from tankguard.analysis.battery.statistics import percent_with_interval
-from tankguard.workflows.battery import run_battery
+from tankguard.workflows.battery import KeepRecordings, run_battery
 from tankguard.workflows.run_pool import dask_pool
 
 __all__ = ["compare_dir", "experiment", "print_battery", "sweep"]
@@ -73,6 +73,8 @@ def experiment(args: argparse.Namespace) -> int:
             services=args.services,
             generate=generate,
             pool=pool,
+            profile=args.profile,
+            keep=KeepRecordings(args.keep_recordings),
         )
     print_battery(result, args.json)
     return 0

@@ -283,7 +283,24 @@ def build_parser() -> argparse.ArgumentParser:
 
     tools.add_parsers(sub)
     _add_experiment_parsers(sub)
+    _add_profile_parser(sub)
     return parser
+
+
+def _add_profile_parser(sub: argparse._SubParsersAction[_ExactParser]) -> None:
+    """profile: cli.profile's command."""
+    p = sub.add_parser(
+        "profile", help="the robot's estimate at rest and along the task, per mismatch profile"
+    )
+    p.add_argument(
+        "profiles", nargs="*", default=["panda", "default"], help="profile names (panda default)"
+    )
+    p.add_argument("--robot-seed", type=int, default=0, help="which arm (its links' errors)")
+    p.add_argument("--seed", type=int, default=0, help="the runs' noise seed")
+    p.add_argument("--rest-only", action="store_true", help="no task run")
+    p.add_argument("--output", "-o", type=Path, default=Path("recordings/profile"))
+    p.add_argument("--json", action="store_true", help="one JSON object on stdout")
+    p.set_defaults(run=_LazyCommand("tankguard.cli.profile:profile"))
 
 
 def _add_experiment_parsers(sub: argparse._SubParsersAction[_ExactParser]) -> None:
@@ -303,6 +320,19 @@ def _add_experiment_parsers(sub: argparse._SubParsersAction[_ExactParser]) -> No
         help="also N collision scenarios drawn from a seed (a [[generate]] table's defaults)",
     )
     p.add_argument("--generate-seed", type=int, default=0, help="the draw's seed (default 0)")
+    p.add_argument(
+        "--keep-recordings",
+        choices=["notable", "all"],
+        default="notable",
+        help="whose MCAPs stay beside every run's signals: the training runs' and those that "
+        "tell something (a miss, an alarm; default), or all",
+    )
+    p.add_argument(
+        "--profile",
+        choices=["panda", "default", "ideal"],
+        help="the runs' mismatch profile where they name none, a table's base (default: the "
+        "file's profile, else panda)",
+    )
     p.add_argument(
         "--workers",
         type=int,

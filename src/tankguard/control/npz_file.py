@@ -15,7 +15,7 @@ from typing import Final
 
 import numpy as np
 
-from tankguard.control.errors import ControlError
+from tankguard.protocol.errors import TankguardError
 from tankguard.protocol.robot import Vector
 
 __all__ = ["load_npz", "save_npz"]
@@ -44,8 +44,8 @@ def load_npz(
     *,
     kind: str,
     version: int,
-    unreadable: type[ControlError],
-    mismatch: type[ControlError],
+    unreadable: type[TankguardError],
+    mismatch: type[TankguardError],
     remedy: str,
 ) -> tuple[dict[str, Vector], dict[str, object]]:
     """(arrays, metadata) of a file of this kind; kind names it in the errors ("plan") and

@@ -4,10 +4,12 @@ A battery file (TOML)::
 
     name = "iso_battery"
     after_arrival_s = 2.5          # collision runs end this long after the part is due
+    profile = "panda"              # the mismatch profile where a run names none, and the base
+                                   # of a mismatch table (default "panda"; --profile wins)
     [nominal]
     seeds = [100, 101, ...]        # one guarded run over the whole task per seed
     # or: count = 50, first_seed = 100 (seeds 100 to 149)
-    mismatch = ["default", "ideal"]  # cycled over the seeds
+    mismatch = [{}, { friction_scale = 0.85 }, "ideal"]  # cycled over the seeds
     training = 10                  # the first runs tune the thresholds; the rest are judged
     [[scenarios]]                  # collision scenarios: scenario tables (workflows.scenario)
     name = "chest_transfer"
@@ -25,8 +27,12 @@ tuned on their signals. Then the judged nominal runs and each collision scenario
 tanks monitor with the budget, nothing reacts but the robot's own reflex), so that each
 detector's alarms are its own and not another's reaction; each collision runs again guarded
 (the tanks react) for the physical outcome, with a growing push after it
-(analysis.battery.probe) for the force that moves the robot then, ending once it has. One MCAP
-per run in DIR, the budget and DIR/index.json; analysis.battery.comparison reads them.
+(analysis.battery.probe) for the force that moves the robot then, ending once it has. In DIR:
+every run's detector signals (analysis.battery.signals_file, what the comparison reads), the
+budget, DIR/index.json, and the MCAPs kept: with KeepRecordings.NOTABLE (the default) the
+training runs' (the budget's evidence) and those of the runs that tell something (a nominal run
+a detector alarms on, a collision one misses or alarms on early, at the thresholds the training
+runs set), with ALL every run's.
 """
 
 from __future__ import annotations
@@ -35,13 +41,22 @@ import json
 import tomllib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from enum import StrEnum
 from pathlib import Path
 from typing import Final
 
 from rich.progress import Progress
 
 from tankguard.analysis.battery.comparison import live_alarms, report_battery
-from tankguard.analysis.battery.detector_table import TANK_FLOOR_J, TUNING_MARGIN
+from tankguard.analysis.battery.detector_study import RunSignals, read_signals
+from tankguard.analysis.battery.detector_table import (
+    TANK_FLOOR_J,
+    TUNING_MARGIN,
+    DetectorRow,
+    detector_rows,
+    tells_something,
+    tune,
+)
 from tankguard.analysis.battery.index import (
     BUDGET_FILE,
     INDEX_FILE,
@@ -53,6 +68,7 @@ from tankguard.analysis.battery.index import (
 )
 from tankguard.analysis.battery.probe import ProbePush, ProbeRamp
 from tankguard.analysis.battery.results import BatteryReport
+from tankguard.analysis.battery.signals_file import SIGNALS_SUFFIX, load_signals, save_signals
 from tankguard.analysis.calibration import calibrate
 from tankguard.control.energy_budget import EnergyBudget, load_budget, save_budget
 from tankguard.control.guarded import GuardedController
@@ -62,7 +78,7 @@ from tankguard.control.task_loader import default_task
 from tankguard.control.task_schema import Task
 from tankguard.protocol.json_record import json_object
 from tankguard.protocol.validation import ValidationError, integer, reraised
-from tankguard.sim_robot.config import SimConfig
+from tankguard.sim_robot.config import MISMATCH_PROFILES, SimConfig
 from tankguard.workflows.batch import run_in_process
 from tankguard.workflows.battery_services import run_over_services
 from tankguard.workflows.errors import ScenarioFileError
@@ -71,12 +87,34 @@ from tankguard.workflows.run_pool import InProcessPool, RunFailure, RunPool
 from tankguard.workflows.scenario import Scenario, scenario_from_mapping
 from tankguard.workflows.scenario_generator import ScenarioGenerator
 
-__all__ = ["Battery", "RunContext", "load_battery", "run_battery", "run_job", "training_budget"]
+__all__ = [
+    "Battery",
+    "KeepRecordings",
+    "RunContext",
+    "load_battery",
+    "run_battery",
+    "run_job",
+    "training_budget",
+]
 
-_BATTERY_KEYS: Final = ("name", "after_arrival_s", "nominal", "scenarios", "generate")
+_BATTERY_KEYS: Final = (
+    "name",
+    "after_arrival_s",
+    "profile",
+    "nominal",
+    "scenarios",
+    "generate",
+)
 PROBE_AFTER_ARRIVAL_S: Final = 1.0
 """[s] the probe begins this long after the part is due: past the reaction of a detection
 within the goal's latency and the drain's settling."""
+
+
+class KeepRecordings(StrEnum):
+    """Which runs keep their MCAP beside their signals (a 30 s run's is ~26 MB)."""
+
+    ALL = "all"
+    NOTABLE = "notable"
 
 
 @dataclass(frozen=True)
@@ -127,9 +165,15 @@ def _generated(
     return drawn
 
 
-def load_battery(path: Path, task: Task, generate: Sequence[Mapping[str, object]] = ()) -> Battery:
+def load_battery(
+    path: Path,
+    task: Task,
+    generate: Sequence[Mapping[str, object]] = (),
+    profile: str | None = None,
+) -> Battery:
     """A battery file, its [[generate]] tables (and generate's, after them) drawn for task's
-    phases; ScenarioFileError naming the key path if it is invalid."""
+    phases, its runs on profile (None: the file's, else "panda") where they name none;
+    ScenarioFileError naming the key path if it is invalid."""
     try:
         mapping = tomllib.loads(path.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as exc:
@@ -137,17 +181,20 @@ def load_battery(path: Path, task: Task, generate: Sequence[Mapping[str, object]
     for key in mapping:
         if key not in _BATTERY_KEYS:
             raise ScenarioFileError(f"unknown key; valid: {', '.join(_BATTERY_KEYS)}", key)
+    base = mapping.get("profile", "panda") if profile is None else profile
+    if not isinstance(base, str) or base not in MISMATCH_PROFILES:
+        raise ScenarioFileError(f"expected one of {', '.join(MISMATCH_PROFILES)}", "profile")
     nominal = mapping.get("nominal")
     if not isinstance(nominal, Mapping):
         raise ScenarioFileError("expected [nominal] with a list of seeds", "nominal.seeds")
-    profiles = nominal.get("mismatch", ["default"])
+    profiles = nominal.get("mismatch", [{}])
     if not isinstance(profiles, list) or not profiles:
-        raise ScenarioFileError("expected a non-empty list of profile names", "nominal.mismatch")
+        raise ScenarioFileError("expected a non-empty list of profiles", "nominal.mismatch")
     runs = []
     for i, seed in enumerate(_nominal_seeds(nominal)):
         table_ = {"name": f"nominal_{seed}", "seed": seed, "mismatch": profiles[i % len(profiles)]}
         try:
-            runs.append(scenario_from_mapping(table_, f"nominal_{seed}"))
+            runs.append(scenario_from_mapping(table_, f"nominal_{seed}", base))
         except ScenarioFileError as exc:
             raise exc.within(f"nominal.seeds[{i}]") from None
     training = nominal.get("training", len(runs) // 2)
@@ -165,7 +212,7 @@ def load_battery(path: Path, task: Task, generate: Sequence[Mapping[str, object]
         try:
             if not isinstance(item, Mapping):
                 raise ScenarioFileError(f"expected a table, got {item!r}")
-            scenario = scenario_from_mapping(item, f"scenario_{i}")
+            scenario = scenario_from_mapping(item, f"scenario_{i}", base)
         except ScenarioFileError as exc:
             raise exc.within(where) from None
         if scenario.human is None:
@@ -229,16 +276,19 @@ def run_battery(
     services: bool = False,
     generate: Sequence[Mapping[str, object]] = (),
     pool: RunPool | None = None,
+    profile: str | None = None,
+    keep: KeepRecordings = KeepRecordings.NOTABLE,
 ) -> BatteryReport:
     """Run a battery into out (one MCAP a run, the budget, index.json); its report_battery.
     services: each run over the services (robot-server, controller, recorder on zenoh) rather
     than in one process; the probe after a collision is sim-only and in-process only.
     generate: [[generate]] tables beyond the file's. pool: where the runs run (default: one
-    after another in this process; workflows.run_pool.dask_pool for a cluster)."""
+    after another in this process; workflows.run_pool.dask_pool for a cluster). profile: the
+    runs' mismatch profile where they name none (None: the file's). keep: whose MCAPs stay."""
     pool = InProcessPool() if pool is None else pool
     model = RobotModel()
     task = default_task(model=model)
-    battery = load_battery(path, task, generate)
+    battery = load_battery(path, task, generate, profile)
     out.mkdir(parents=True, exist_ok=True)
     plan_path = plan_task(task).path
     plan = load_plan(plan_path, task_hash=task.content_hash)
@@ -260,7 +310,6 @@ def run_battery(
     spec = RunSpec(battery.after_arrival_s, plan_path, out, services)
     _CONTEXTS[spec] = context  # this process has it already; a worker builds its own
     trained = [_JobSpec(spec, s, kind, None) for s, kind in jobs if kind == "training"]
-    judged = [_JobSpec(spec, s, kind, out / BUDGET_FILE) for s, kind in jobs if kind != "training"]
     try:
         with Progress(disable=not progress) as bar:
             task_bar = bar.add_task(f"battery {battery.name}", total=len(jobs))
@@ -270,8 +319,18 @@ def run_battery(
 
             # The budget is the training runs': they run first, the others after with it.
             first = pool.map(_run, trained, [j.name for j in trained], advance)
-            runs = [out / e.mcap for e in first if isinstance(e, IndexEntry)]
-            training_budget(task, plan, runs, out / BUDGET_FILE)
+            done = [e for e in first if isinstance(e, IndexEntry)]
+            training_budget(task, plan, [e.mcap_in(out) for e in done], out / BUDGET_FILE)
+            # The detectors' thresholds, as the comparison will tune them: what a run that
+            # tells something is judged at.
+            rows = None
+            if keep is KeepRecordings.NOTABLE:
+                rows = detector_rows(tune([_signals_of(e, out) for e in done]))
+            judged = [
+                _JobSpec(spec, s, kind, out / BUDGET_FILE, rows)
+                for s, kind in jobs
+                if kind != "training"
+            ]
             rest = pool.map(_run, judged, [j.name for j in judged], advance)
     finally:
         del _CONTEXTS[spec]  # a battery's model and plan are not kept past it
@@ -282,6 +341,11 @@ def run_battery(
     )
     (out / INDEX_FILE).write_text(json.dumps(index.to_json(), indent=1), encoding="utf-8")
     return report_battery(out)
+
+
+def _signals_of(entry: IndexEntry, out: Path) -> RunSignals:
+    assert entry.signals is not None, entry.name  # run_job saves them for every run
+    return load_signals(out / entry.signals)
 
 
 @dataclass(frozen=True)
@@ -296,10 +360,14 @@ class RunSpec:
 
 @dataclass(frozen=True)
 class _JobSpec:
+    """A run to do where a pool runs it; keep_if: the rows a run must tell something to, to
+    keep its recording (None: it keeps it)."""
+
     spec: RunSpec
     scenario: Scenario
     kind: RunKind
     budget: Path | None
+    keep_if: Sequence[DetectorRow] | None = None
 
     @property
     def name(self) -> str:
@@ -324,14 +392,20 @@ def _context(spec: RunSpec) -> RunContext:
 def _run(job: _JobSpec) -> IndexEntry:
     """One job where it runs: its context and budget read in this process."""
     budget = None if job.budget is None else load_budget(job.budget)
-    return run_job(_context(job.spec), job.scenario, job.kind, budget)
+    return run_job(_context(job.spec), job.scenario, job.kind, budget, job.keep_if)
 
 
 def run_job(
-    context: RunContext, scenario: Scenario, kind: RunKind, budget: EnergyBudget | None
+    context: RunContext,
+    scenario: Scenario,
+    kind: RunKind,
+    budget: EnergyBudget | None,
+    keep_if: Sequence[DetectorRow] | None = None,
 ) -> IndexEntry:
     """One run of a battery ("training": monitor-only, no budget; "nominal", "blind": monitor
-    with the budget; "guarded": reacting, then the probe), recorded; its index entry."""
+    with the budget; "guarded": reacting, then the probe), recorded, its signals saved; its
+    index entry. keep_if: the detector rows the run must tell something to (a guarded run: the
+    tanks' alone, as only they react there) to keep its MCAP; None: it keeps it."""
     task, plan, model = context.task, context.plan, context.model
     config = scenario.sim_config(task, plan, model)
     arrive = scenario.arrive_s(task)
@@ -358,10 +432,20 @@ def run_job(
         pushes = () if probe is None else (ProbePush(probe),)
         run_in_process(law, config, mcap, ticks=ticks, pushes=pushes)
     live = live_alarms(mcap)
+    signals = read_signals(mcap, model)
+    signals_path = context.out / f"{scenario.name}.{kind}{SIGNALS_SUFFIX}"
+    save_signals(signals, signals_path)
+    kept: str | None = mcap.name
+    if keep_if is not None:
+        rows = [row for row in keep_if if row.name == "tank"] if kind == "guarded" else keep_if
+        if not tells_something(signals, kind != "nominal", rows):
+            mcap.unlink()
+            kept = None
     return IndexEntry(
         name=scenario.name,
         kind=kind,
-        mcap=mcap.name,
+        mcap=kept,
+        signals=signals_path.name,
         seed=scenario.seed,
         mismatch=json_object(config.mismatch),
         human=None if scenario.human is None else json_object(scenario.human),

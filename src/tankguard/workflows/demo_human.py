@@ -83,10 +83,12 @@ def demo_calibration(context: RunContext, recordings: Path) -> DemoCalibration:
         )
     recordings.mkdir(parents=True, exist_ok=True)
     training_context = dataclasses.replace(context, out=recordings)
-    runs = [recordings / run_job(training_context, s, "training", None).mcap for s in _TRAINING]
+    runs = [run_job(training_context, s, "training", None) for s in _TRAINING]
     entry.mkdir(parents=True, exist_ok=True)
-    budget = training_budget(context.task, context.plan, runs, budget_path)
-    tuned = tune([read_signals(path, context.model) for path in runs])
+    budget = training_budget(
+        context.task, context.plan, [run.mcap_in(recordings) for run in runs], budget_path
+    )
+    tuned = tune([read_signals(run.mcap_in(recordings), context.model) for run in runs])
     thresholds_path.write_text(
         json.dumps({source: values.tolist() for source, values in tuned.items()}),
         encoding="utf-8",
@@ -111,7 +113,7 @@ def demo_human_collision(
     """The collision blind and guarded; each detector's latency, the guarded outcome."""
     blind = run_job(context, scenario, "blind", calibration.budget)
     guarded = run_job(context, scenario, "guarded", calibration.budget)
-    blind_mcap, guarded_mcap = context.out / blind.mcap, context.out / guarded.mcap
+    blind_mcap, guarded_mcap = blind.mcap_in(context.out), guarded.mcap_in(context.out)
     blind_run = read_signals(blind_mcap, context.model)
     (results,) = per_collision(detector_rows(calibration.tuned), [blind_run])
     return DemoCollision(

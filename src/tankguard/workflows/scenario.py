@@ -4,7 +4,8 @@
 
     name = "chest_transfer"          # optional (default: the file's stem)
     seed = 101                       # the sim's noise seed (default 0)
-    mismatch = "default"             # a SimConfig mismatch profile, or a table of its fields
+    mismatch = "panda"               # a SimConfig mismatch profile, or a table of its fields
+                                     # (default: the panda profile; a table's base too)
 
     [human]
     region = "chest"                 # protocol.body_regions: skull, face, ..., hand, thigh, ...
@@ -55,7 +56,7 @@ from tankguard.protocol.validation import (
     reraised,
     table,
 )
-from tankguard.sim_robot.config import DEFAULT_PROFILE, MismatchProfile, SimConfig
+from tankguard.sim_robot.config import PANDA_PROFILE, MismatchProfile, SimConfig
 from tankguard.sim_robot.errors import SimRobotError
 from tankguard.sim_robot.human import HUMAN_PAD_RADIUS, HumanContact
 from tankguard.workflows.errors import ScenarioFileError
@@ -103,7 +104,7 @@ class Scenario:
 
     name: str
     seed: int = 0
-    mismatch: MismatchProfile = DEFAULT_PROFILE
+    mismatch: MismatchProfile = PANDA_PROFILE
     human: Mapping[str, object] | None = None
 
     def sim_config(self, task: Task, plan: Plan, model: RobotModel) -> SimConfig:
@@ -179,19 +180,22 @@ def _human(mapping: object) -> dict[str, object]:
 
 
 @reraised(ScenarioFileError.from_validation)
-def scenario_from_mapping(mapping: Mapping[str, object], default_name: str) -> Scenario:
-    """A scenario from a parsed TOML table (a scenario file, or a battery's [[scenarios]])."""
+def scenario_from_mapping(
+    mapping: Mapping[str, object], default_name: str, profile: str = "panda"
+) -> Scenario:
+    """A scenario from a parsed TOML table (a scenario file, or a battery's [[scenarios]]);
+    profile: the mismatch profile where it names none, and a mismatch table's base."""
     reject_unknown(mapping, _TOP_KEYS, "a scenario")
     name = mapping.get("name", default_name)
     if not isinstance(name, str) or not name or "/" in name:
         raise ScenarioFileError(f"expected a non-empty name without '/', got {name!r}", "name")
     seed = integer("seed", mapping.get("seed", 0), minimum=0)
-    raw = mapping.get("mismatch", "default")
+    raw = mapping.get("mismatch", profile)
     try:
         table = {"profile": raw} if isinstance(raw, str) else raw
         if not isinstance(table, Mapping):
             raise ScenarioFileError(f"expected a profile name or a table, got {raw!r}", "mismatch")
-        mismatch = MismatchProfile.from_mapping(table)
+        mismatch = MismatchProfile.from_mapping(table, base=profile)
     except SimRobotError as exc:
         raise ScenarioFileError(str(exc), "mismatch") from None
     human = _human(mapping["human"]) if "human" in mapping else None

@@ -11,7 +11,8 @@ A battery file's ``[[generate]]`` table (or ``tankguard experiment --generate N`
     speed = [0.05, 0.3]              # optional: [m/s] a free part's speed range
     at = [0.2, 0.8]                  # optional: the range of places along a phase (0..1)
     lateral = 0.5                    # optional: the share of parts coming from the side
-    mismatch = ["default", { friction_scale = 0.85 }]   # optional: cycled over the draws
+    mismatch = ["panda", { friction_scale = 0.85 }]   # optional: cycled over the draws
+                                     # (default: the battery's profile)
 
 Each draw is a scenario table of the scenario file's format, read by the same rules
 (workflows.scenario): a part on the plan's path at a place of a phase, head-on or from a side
@@ -114,7 +115,7 @@ class ScenarioGenerator:
         reject_unknown(mapping, _KEYS, "[[generate]]")
         regions = mapping.get("regions")
         phases = mapping.get("phases")
-        mismatch = mapping.get("mismatch", ["default"])
+        mismatch = mapping.get("mismatch", [{}])
         if not isinstance(mismatch, list) or not mismatch:
             raise ValidationError("mismatch", "a non-empty list of profiles", mismatch, "be a list")
         profiles: list[str | Mapping[str, object]] = []

@@ -38,6 +38,7 @@ from tankguard.analysis.battery.results import (
     GuardedOutcome,
     TankHalfWidth,
 )
+from tankguard.analysis.battery.signals_file import load_signals
 from tankguard.analysis.run_data import read_run
 from tankguard.control.energy_budget import EnergyBudget, load_budget
 from tankguard.control.robot_model import RobotModel
@@ -126,7 +127,11 @@ def _load(out: Path) -> _BatteryRuns:
     blind: list[tuple[RunSignals, BodyPart]] = []
     guarded: list[tuple[RunSignals, BodyPart, ProbeRamp | None]] = []
     for entry in index.runs:
-        run = read_signals(out / entry.mcap, model)
+        if entry.signals is not None:
+            run = load_signals(out / entry.signals)
+        else:
+            assert entry.mcap is not None  # the index holds one or the other
+            run = read_signals(out / entry.mcap, model)
         if entry.kind == "training":
             training.append(run)
         elif entry.kind == "nominal":

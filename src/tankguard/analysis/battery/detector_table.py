@@ -57,6 +57,7 @@ __all__ = [
     "per_collision",
     "sweep",
     "table",
+    "tells_something",
     "tune",
     "tuned_thresholds",
 ]
@@ -126,6 +127,16 @@ def collision_result(run: RunSignals, row: DetectorRow) -> CollisionResult:
     if alarm < run.onset_ns:
         return CollisionResult(None, early=True)
     return CollisionResult((alarm - run.onset_ns) * 1e-6, early=False)
+
+
+def tells_something(run: RunSignals, collision: bool, rows: Sequence[DetectorRow]) -> bool:
+    """Whether a run's full recording is worth keeping: a nominal run a row alarms on, a
+    collision run without contact, or one a row misses or alarms on early."""
+    if not collision:
+        return any(alarm_episodes(run, row.source, row.thresholds) for row in rows)
+    return run.onset_ns is None or any(
+        collision_result(run, row).latency_ms is None for row in rows
+    )
 
 
 @dataclass(frozen=True)

@@ -103,18 +103,30 @@ class FailedRun(JsonRecord):
 
 @dataclass(frozen=True)
 class IndexEntry(JsonRecord):
-    """One recorded run of a battery: its scenario, kind, MCAP (beside the index), the sim's
-    mismatch and body part as set, the probe after a guarded collision (in-process only), and
-    the live alarms [s] as recorded (None: not raised)."""
+    """One recorded run of a battery: its scenario, kind, MCAP (beside the index; None: not
+    kept, the run told nothing its signals do not), its detector signals' file (None: an older
+    battery's, read from the MCAP), the sim's mismatch and body part as set, the probe after a
+    guarded collision (in-process only), and the live alarms [s] as recorded (None: not
+    raised)."""
 
     name: str
     kind: RunKind
-    mcap: str
+    mcap: str | None
     seed: int
     mismatch: JsonObject = field(default_factory=dict)
     human: JsonObject | None = None
     probe: ProbeRamp | None = None
     live_alarm_s: Mapping[str, float | None] = field(default_factory=dict)
+    signals: str | None = None
+
+    def mcap_in(self, out: Path) -> Path:
+        """The run's MCAP in the battery directory out; BatteryDirError if it was not kept."""
+        if self.mcap is None:
+            raise BatteryDirError(
+                f"{out}: {self.name}.{self.kind} kept no MCAP (its signals only): run the "
+                "battery again with --keep-recordings all for every run's"
+            )
+        return out / self.mcap
 
     @property
     def part(self) -> BodyPart:
@@ -196,6 +208,11 @@ def _str(data: JsonObject, key: str, where: str) -> str:
     return _checked(_present(data, key, where), f"{where}: {key!r}", string)
 
 
+def _optional_str(data: JsonObject, key: str, where: str) -> str | None:
+    value = data.get(key)
+    return None if value is None else _checked(value, f"{where}: {key!r}", string)
+
+
 def _int(data: JsonObject, key: str, where: str) -> int:
     return _checked(_present(data, key, where), f"{where}: {key!r}", integer)
 
@@ -262,10 +279,15 @@ def _entry(item: object, where: str) -> IndexEntry:
     entry = _object(item, where)
     kind = _kind(entry, where)
     alarms = _object(entry.get("live_alarm_s", {}), f"{where}: 'live_alarm_s'")
+    mcap = _optional_str(entry, "mcap", where)
+    signals = _optional_str(entry, "signals", where)
+    if mcap is None and signals is None:
+        raise BatteryIndexError(f"{where}: neither an 'mcap' nor a 'signals' file")
     return IndexEntry(
         name=_str(entry, "name", where),
         kind=kind,
-        mcap=_str(entry, "mcap", where),
+        mcap=mcap,
+        signals=signals,
         seed=_int(entry, "seed", where),
         mismatch=_object(entry.get("mismatch", {}), f"{where}: 'mismatch'"),
         human=_human(entry, kind, where),
