@@ -227,7 +227,7 @@ def test_the_battery_runs_on_a_dask_cluster_with_the_same_table(
     ]
     # Each run is the same seeded simulation wherever it runs: the same table, from signals
     # alone where a run told nothing (the default keeps the MCAPs of the training runs and of
-    # those a detector misses or alarms on).
+    # those a detector set on them misses or alarms on).
     runs = tmp_path / "runs"
     for entry in read_index(runs).runs:
         assert entry.signals is not None
@@ -236,7 +236,8 @@ def test_the_battery_runs_on_a_dask_cluster_with_the_same_table(
     kept = {e.kind for e in read_index(runs).runs if e.mcap is not None}
     assert "training" in kept
     nominal = next(r for r in read_index(runs).runs if r.kind == "nominal")
-    any_false_alarm = any(d.false_alarms for d in on_cluster.detectors.values())
+    set_on_training = ("tank", "builtin_tuned", "observer_tuned")
+    any_false_alarm = any(on_cluster.detectors[name].false_alarms for name in set_on_training)
     assert (nominal.mcap is not None) == any_false_alarm
     assert on_cluster.detectors == in_process.detectors
     assert on_cluster.collision_runs == in_process.collision_runs

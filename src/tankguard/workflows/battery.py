@@ -31,8 +31,8 @@ detector's alarms are its own and not another's reaction; each collision runs ag
 every run's detector signals (analysis.battery.signals_file, what the comparison reads), the
 budget, DIR/index.json, and the MCAPs kept: with KeepRecordings.NOTABLE (the default) the
 training runs' (the budget's evidence) and those of the runs that tell something (a nominal run
-a detector alarms on, a collision one misses or alarms on early, at the thresholds the training
-runs set), with ALL every run's.
+a detector set on the training runs alarms on, a collision one misses or alarms on early), with
+ALL every run's.
 """
 
 from __future__ import annotations
@@ -50,6 +50,7 @@ from rich.progress import Progress
 from tankguard.analysis.battery.comparison import live_alarms, report_battery
 from tankguard.analysis.battery.detector_study import RunSignals, read_signals
 from tankguard.analysis.battery.detector_table import (
+    BUILTIN_SETTINGS,
     TANK_FLOOR_J,
     TUNING_MARGIN,
     DetectorRow,
@@ -321,11 +322,13 @@ def run_battery(
             first = pool.map(_run, trained, [j.name for j in trained], advance)
             done = [e for e in first if isinstance(e, IndexEntry)]
             training_budget(task, plan, [e.mcap_in(out) for e in done], out / BUDGET_FILE)
-            # The detectors' thresholds, as the comparison will tune them: what a run that
-            # tells something is judged at.
+            # The detectors set on the training runs, as the comparison will set them: a run
+            # tells something if one of them misses or alarms. The fixed settings do not count:
+            # franka_ros's alarms on every nominal run (the task pushes 52 N).
             rows = None
             if keep is KeepRecordings.NOTABLE:
-                rows = detector_rows(tune([_signals_of(e, out) for e in done]))
+                tuned = detector_rows(tune([_signals_of(e, out) for e in done]))
+                rows = [row for row in tuned if row.name not in BUILTIN_SETTINGS]
             judged = [
                 _JobSpec(spec, s, kind, out / BUDGET_FILE, rows)
                 for s, kind in jobs

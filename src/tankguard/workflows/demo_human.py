@@ -14,6 +14,7 @@ react), then a growing push on the hand for the force that moves the arm.
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -27,7 +28,7 @@ from tankguard.analysis.battery.detector_table import detector_rows, per_collisi
 from tankguard.analysis.battery.results import CollisionRow, GuardedOutcome
 from tankguard.control.energy_budget import EnergyBudget, load_budget, plan_content_hash
 from tankguard.control.plan_cache import cache_dir
-from tankguard.protocol.json_record import JsonRecord
+from tankguard.protocol.json_record import JsonRecord, json_object
 from tankguard.protocol.robot import Vector
 from tankguard.workflows.battery import RunContext, run_job, training_budget
 from tankguard.workflows.scenario import Scenario, scenario_from_mapping
@@ -57,6 +58,10 @@ CHEST: Final = scenario_from_mapping(
 )
 _AFTER_ARRIVAL_S: Final = 2.5
 _VERSION: Final = 1  # of what the cache holds: a new rule of calibration makes a new entry
+# The plants the calibration ran on are part of its key: another profile, another entry.
+_PLANTS: Final = hashlib.sha256(
+    json.dumps([json_object(s.mismatch) for s in _TRAINING], sort_keys=True).encode()
+).hexdigest()[:8]
 
 
 @dataclass(frozen=True)
@@ -71,7 +76,8 @@ class DemoCalibration:
 
 def demo_calibration(context: RunContext, recordings: Path) -> DemoCalibration:
     """The demo's calibration: from the cache, else made (its runs recorded under recordings)."""
-    entry = cache_dir() / "calibrations" / f"{plan_content_hash(context.plan)[:16]}.v{_VERSION}"
+    key = f"{plan_content_hash(context.plan)[:16]}.{_PLANTS}.v{_VERSION}"
+    entry = cache_dir() / "calibrations" / key
     budget_path, thresholds_path = entry / "budget.npz", entry / "thresholds.json"
     if budget_path.is_file() and thresholds_path.is_file():
         tuned = json.loads(thresholds_path.read_text(encoding="utf-8"))
