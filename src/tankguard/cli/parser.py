@@ -329,9 +329,8 @@ def _add_experiment_parsers(sub: argparse._SubParsersAction[_ExactParser]) -> No
     )
     p.add_argument(
         "--profile",
-        choices=["panda", "default", "ideal"],
-        help="the runs' mismatch profile where they name none, a table's base (default: the "
-        "file's profile, else panda)",
+        help="the runs' mismatch profile where they name none, a table's base: panda, default "
+        "or ideal (default: the file's profile, else panda)",
     )
     p.add_argument(
         "--workers",
