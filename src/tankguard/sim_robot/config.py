@@ -143,16 +143,14 @@ class MismatchProfile:
             ("link_com_error", 0.05),
             ("link_inertia_error", 0.5),
         ):
-            value = number(f"{owner}.{name}", getattr(self, name), minimum=0.0)
-            if value > most:
-                raise SimConfigError(f"{owner}.{name} must be in [0, {most}], got {value}")
+            value = number(f"{owner}.{name}", getattr(self, name), minimum=0.0, maximum=most)
             object.__setattr__(self, name, value)
         object.__setattr__(
             self, "robot_seed", integer(f"{owner}.robot_seed", self.robot_seed, minimum=0)
         )
-        time = number(f"{owner}.tau_j_offset_time", self.tau_j_offset_time, minimum=0.0)
-        if time == 0.0:
-            raise SimConfigError(f"{owner}.tau_j_offset_time must be > 0 s, got {time}")
+        time = number(
+            f"{owner}.tau_j_offset_time", self.tau_j_offset_time, minimum=0.0, strict_minimum=True
+        )
         object.__setattr__(self, "tau_j_offset_time", time)
 
     @property

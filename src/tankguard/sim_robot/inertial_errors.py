@@ -20,7 +20,7 @@ __all__ = ["PERTURBED_BODIES", "BodyError", "apply_inertial_errors", "draw_inert
 
 PERTURBED_BODIES: Final = (*(f"panda_link{i}" for i in range(1, 8)), "panda_hand")
 """The arm's moving links and the hand; the fingers' 15 g are left as they are."""
-_INERTIA_STREAM: Final = 1  # the robot seed's stream for its links (see sim_robot.robot)
+_INERTIA_STREAM: Final = 1  # the robot seed's stream for its links (2: sim_robot.sensor_offsets)
 
 
 @dataclass(frozen=True, slots=True)

@@ -251,11 +251,9 @@ def _add_arm_motors(spec: MjSpec) -> None:
 
 
 def _set_hand_mass(spec: MjSpec, hand_mass: float) -> None:
-    """panda_hand's mass, its inertia scaled with it (the URDF's is a full tensor)."""
-    hand = spec.body("panda_hand")
+    """panda_hand's mass, its inertia scaled with it."""
     scale = hand_mass / URDF_HAND_MASS
-    hand.mass = hand_mass
-    hand.fullinertia = [float(value) * scale for value in hand.fullinertia]
+    apply_inertial_errors(spec, {"panda_hand": BodyError(scale, (0.0, 0.0, 0.0), scale)})
 
 
 def _add_payload(spec: MjSpec, mass: float, com: tuple[float, float, float]) -> None:
