@@ -7,6 +7,7 @@ import dataclasses
 import numpy as np
 import pytest
 
+from tankguard.control.joint_impedance import HoldPose
 from tankguard.protocol.messages import TorqueCommand
 from tankguard.sim_robot.config import (
     DEFAULT_PROFILE,
@@ -31,11 +32,11 @@ def body_masses(robot_seed: int | None) -> list[float]:
 def held_estimate(config: SimConfig, ticks: int = 600) -> np.ndarray:
     """The estimate averaged over the second half of ticks, the arm held where it starts."""
     robot = SimRobot(config)
+    hold = HoldPose()
     state = robot.state
     estimates = []
     for _ in range(ticks):
-        hold = 400.0 * (np.array(config.q_init) - state.q) - 30.0 * state.dq
-        state = robot.step(TorqueCommand(seq=state.seq, tau_d=hold))
+        state = robot.step(TorqueCommand(seq=state.seq, tau_d=hold.tick(state)))
         estimates.append(state.tau_ext_hat_filtered)
     return np.mean(estimates[ticks // 2 :], axis=0)
 

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 
+from tankguard.cli.output import print_figures
 from tankguard.control.plan import load_plan
 from tankguard.control.task_loader import default_task
 from tankguard.protocol.json_record import JsonObject
@@ -43,10 +43,9 @@ def profile(args: argparse.Namespace) -> int:
             )
             entry["task"] = error.to_json()
             if not args.json:
-                print(f"{name}, along the nominal task ({error.ticks} ticks):")
-                for key, value in error.to_json().items():
-                    print(f"  {key:>16}: {value}")
+                print(f"{name}, along the nominal task:")
+                print_figures(error.to_json())
         figures[name] = entry
     if args.json:
-        print(json.dumps(figures))
+        print_figures(figures, as_json=True)
     return 0

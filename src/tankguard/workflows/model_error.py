@@ -17,6 +17,7 @@ from typing import Final
 import numpy as np
 
 from tankguard.analysis.estimate_error import EstimateError, estimate_error
+from tankguard.control.joint_impedance import HoldPose
 from tankguard.control.plan import Plan
 from tankguard.control.task_based import TaskBasedController
 from tankguard.control.task_schema import Task
@@ -37,8 +38,6 @@ REST_POSES: Final[dict[str, tuple[float, ...]]] = {
     "folded_side": (1.0, -0.6, -0.5, -2.4, 0.5, 1.5, 0.0),
 }
 """Five poses over the workspace, inside the joint ranges, away from singularities [rad]."""
-_HOLD_K: Final = np.array([600.0, 600.0, 600.0, 600.0, 250.0, 150.0, 50.0])  # [N m/rad]
-_HOLD_D: Final = np.array([50.0, 50.0, 50.0, 20.0, 20.0, 20.0, 10.0])  # [N m s/rad]
 _SETTLE_TICKS: Final = 1000
 _AVERAGE_TICKS: Final = 500
 
@@ -57,15 +56,15 @@ class RestWrench(JsonRecord):
 
 
 def rest_wrench(profile: MismatchProfile, pose: str, seed: int = 0) -> RestWrench:
-    """The estimate's mean over half a second, the arm held in REST_POSES[pose] (no scene)."""
-    q_hold = np.array(REST_POSES[pose])
+    """The estimate's mean over half a second, the arm held in REST_POSES[pose] (no scene) by
+    franka_ros's joint impedance (HoldPose)."""
     robot = SimRobot(SimConfig(seed=seed, mismatch=profile, q_init=REST_POSES[pose], table=None))
+    hold_pose = HoldPose()
     state = robot.state
     wrench = np.zeros(6)
     tau = np.zeros(7)
     for tick in range(_SETTLE_TICKS + _AVERAGE_TICKS):
-        hold = _HOLD_K * (q_hold - state.q) - _HOLD_D * state.dq
-        state = robot.step(TorqueCommand(seq=state.seq, tau_d=hold))
+        state = robot.step(TorqueCommand(seq=state.seq, tau_d=hold_pose.tick(state)))
         if tick >= _SETTLE_TICKS:
             wrench += state.o_f_ext_hat_k
             tau += state.tau_ext_hat_filtered
