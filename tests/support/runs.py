@@ -3,20 +3,30 @@ and the one-run budget of a plan."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 from tankguard.analysis.calibration import calibrate
 from tankguard.control.cartesian_impedance import BaselineController
 from tankguard.control.energy_budget import EnergyBudget
 from tankguard.control.guarded import GuardedController
-from tankguard.control.plan import Plan
+from tankguard.control.plan import Plan, load_plan
 from tankguard.control.robot_model import RobotModel
 from tankguard.control.task_loader import default_task
 from tankguard.control.task_schema import Task
 from tankguard.sim_robot.config import SimConfig
 from tankguard.workflows.batch import run_in_process
+from tankguard.workflows.scenario import Scenario, scenario_from_mapping
 
-__all__ = ["SHORT_TICKS", "one_run_budget", "record_baseline_run"]
+__all__ = [
+    "CHEST",
+    "CHEST_PART",
+    "SHORT_TICKS",
+    "ChestCollision",
+    "chest_collision",
+    "one_run_budget",
+    "record_baseline_run",
+]
 
 SHORT_TICKS = 2000
 
@@ -41,3 +51,37 @@ def one_run_budget(plan: Plan, task: Task, model: RobotModel, directory: Path) -
     monitor = GuardedController(plan, task, None, model, react=False)
     run_in_process(monitor, SimConfig(seed=0, world=task.environment), recording)
     return calibrate([recording], plan, initial_energy=task.controller.e_tf, margin=0.005)
+
+
+CHEST_PART: dict[str, object] = {
+    "region": "chest",
+    "constrained": True,
+    "phase": "approach",
+    "at": 0.8,
+}
+"""A clamped chest late in the approach: a collision every detector can be judged on."""
+CHEST = {"name": "chest", "seed": 4, "human": CHEST_PART}
+
+
+@dataclass(frozen=True)
+class ChestCollision:
+    """The CHEST scenario on a plan: what a collision run needs, and its placed sim."""
+
+    model: RobotModel
+    task: Task
+    plan: Plan
+    budget: EnergyBudget
+    scenario: Scenario
+    config: SimConfig
+
+
+def chest_collision(plan_path: Path, directory: Path) -> ChestCollision:
+    """CHEST placed on the plan at plan_path, with one_run_budget's budget (run in directory)."""
+    model = RobotModel()
+    task = default_task(model=model)
+    plan = load_plan(plan_path, task_hash=task.content_hash)
+    budget = one_run_budget(plan, task, model, directory)
+    scenario = scenario_from_mapping(CHEST, "chest")
+    return ChestCollision(
+        model, task, plan, budget, scenario, scenario.sim_config(task, plan, model)
+    )

@@ -10,23 +10,14 @@ import pytest
 
 from tankguard.analysis.battery.detector_study import first_alarm, read_signals
 from tankguard.control.energy_budget import save_budget
-from tankguard.control.plan import load_plan
-from tankguard.control.robot_model import RobotModel
-from tankguard.control.task_loader import default_task
 from tankguard.protocol.toml_config import dump_toml
 from tankguard.protocol.transport import free_loopback_endpoint
 from tankguard.sim_robot.config import SimConfig
 from tankguard.workflows.battery_services import run_over_services
 from tankguard.workflows.errors import WorkflowConfigError
-from tankguard.workflows.scenario import scenario_from_mapping
 from tests.support.plans import OptimisedPlan
-from tests.support.runs import one_run_budget
+from tests.support.runs import chest_collision
 
-_CHEST = {
-    "name": "chest",
-    "seed": 4,
-    "human": {"region": "chest", "constrained": True, "phase": "approach", "at": 0.8},
-}
 _AFTER_ARRIVAL_S = 1.0
 
 
@@ -34,13 +25,10 @@ _AFTER_ARRIVAL_S = 1.0
 def test_a_blind_chest_collision_over_the_services_has_its_onset_and_signals(
     tmp_path: Path, optimised_plan: OptimisedPlan
 ) -> None:
-    model = RobotModel()
-    task = default_task(model=model)
-    plan = load_plan(optimised_plan.path, task_hash=task.content_hash)
+    chest = chest_collision(optimised_plan.path, tmp_path)
+    model, task, scenario, sim = chest.model, chest.task, chest.scenario, chest.config
     budget = tmp_path / "budget.npz"
-    save_budget(one_run_budget(plan, task, model, tmp_path), budget)
-    scenario = scenario_from_mapping(_CHEST, "chest")
-    sim = scenario.sim_config(task, plan, model)
+    save_budget(chest.budget, budget)
     assert sim.human is not None
     # What the robot-server reads: the scenario's sim through TOML text, unchanged.
     text = dump_toml({"sim": sim.to_mapping()})

@@ -25,27 +25,21 @@ from tankguard.workflows.batch import run_in_process
 from tankguard.workflows.errors import ScenarioFileError
 from tankguard.workflows.scenario import HAND_CLEARANCE, load_scenario, scenario_from_mapping
 from tests.support.plans import OptimisedPlan
-from tests.support.runs import one_run_budget
-
-_CHEST_PART: dict[str, object] = {
-    "region": "chest",
-    "constrained": True,
-    "phase": "approach",
-    "at": 0.8,
-}
-_CHEST = {"name": "chest", "seed": 4, "human": _CHEST_PART}
+from tests.support.runs import CHEST, CHEST_PART, chest_collision
 
 
 @pytest.mark.slow
 def test_live_and_offline_detection_of_a_human_collision_agree(
     tmp_path: Path, optimised_plan: OptimisedPlan
 ) -> None:
-    model = RobotModel()
-    task = default_task(model=model)
-    plan = load_plan(optimised_plan.path, task_hash=task.content_hash)
-    budget = one_run_budget(plan, task, model, tmp_path)
-    scenario = scenario_from_mapping(_CHEST, "chest")
-    config = scenario.sim_config(task, plan, model)
+    chest = chest_collision(optimised_plan.path, tmp_path)
+    model, task, plan, budget, config = (
+        chest.model,
+        chest.task,
+        chest.plan,
+        chest.budget,
+        chest.config,
+    )
     assert config.human is not None
     thresholds = {
         "tank": np.zeros(7),
@@ -100,7 +94,7 @@ def test_a_part_is_placed_where_the_arm_is_clear_of_it_or_refused(
     plan = load_plan(optimised_plan.path, task_hash=task.content_hash)
     # Halfway through the approach, the arm has never been clear of a part standing on the
     # path there: it stands farther back along its axis, and the arm is clear of it then.
-    early = scenario_from_mapping({**_CHEST, "human": {**_CHEST_PART, "at": 0.5}}, "early")
+    early = scenario_from_mapping({**CHEST, "human": {**CHEST_PART, "at": 0.5}}, "early")
     part = early.sim_config(task, plan, model).human
     assert part is not None
     tcp = model.t_world_tcp(plan.q[round(part.arrive_s / plan.dt_s)])[:3, 3]
@@ -110,7 +104,7 @@ def test_a_part_is_placed_where_the_arm_is_clear_of_it_or_refused(
     q = plan.q[round(part.appear_s / plan.dt_s)]
     assert np.linalg.norm(model.t_world_tcp(q)[:3, 3] - part.position) >= HAND_CLEARANCE
     # An explicit place inside the arm all along is not moved: it is refused.
-    inside = {**_CHEST_PART, "position": [0.0, 0.0, 0.5], "direction": [1.0, 0.0, 0.0]}
+    inside = {**CHEST_PART, "position": [0.0, 0.0, 0.5], "direction": [1.0, 0.0, 0.0]}
     del inside["phase"], inside["at"]
     inside["arrive_s"] = 2.0
     with pytest.raises(ScenarioFileError, match="inside the arm") as info:

@@ -434,8 +434,8 @@ def run_job(
         law = GuardedController(plan, task, budget, model, react=kind == "guarded")
         pushes = () if probe is None else (ProbePush(probe),)
         run_in_process(law, config, mcap, ticks=ticks, pushes=pushes)
-    live = live_alarms(mcap)
     signals = read_signals(mcap, model)
+    live = live_alarms(signals)
     signals_path = context.out / f"{scenario.name}.{kind}{SIGNALS_SUFFIX}"
     save_signals(signals, signals_path)
     kept: str | None = mcap.name

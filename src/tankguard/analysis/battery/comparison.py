@@ -39,10 +39,8 @@ from tankguard.analysis.battery.results import (
     TankHalfWidth,
 )
 from tankguard.analysis.battery.signals_file import load_signals
-from tankguard.analysis.run_data import read_run
 from tankguard.control.energy_budget import EnergyBudget, load_budget
 from tankguard.control.robot_model import RobotModel
-from tankguard.protocol.messages import SafetyEventKind
 
 __all__ = [
     "collision_outcome",
@@ -87,20 +85,13 @@ def collision_outcome(run: RunSignals, part: BodyPart, probe: ProbeRamp | None) 
     )
 
 
-def live_alarms(path: Path) -> dict[str, int | None]:
+def live_alarms(run: RunSignals) -> dict[str, int | None]:
     """[ns] what was raised live, as recorded: the controller's detection (its SafetyEvent) and
     the robot's own collision flags (its reflex, at the task's thresholds)."""
-    run = read_run(path)
-    detected = next(
-        (e.time for e in run.events if e.kind == SafetyEventKind.COLLISION_DETECTED), None
-    )
-    states = run.states
-    flagged = np.flatnonzero(
-        states["joint_collision"].any(axis=1) | states["cartesian_collision"].any(axis=1)
-    )
+    flagged = np.flatnonzero(run.fci_collision)
     return {
-        "tank": detected,
-        "robot_reflex": int(states["time"][flagged[0]]) if flagged.size else None,
+        "tank": run.detected_ns,
+        "robot_reflex": int(run.time_ns[flagged[0]]) if flagged.size else None,
     }
 
 
