@@ -54,6 +54,7 @@ def _collision(
         latency_ms=latency,
         early_alarm={row: row in early for row in ROWS},
         peak_force_n=180.0,
+        contact_force_n=260.0,
         force_limit_n=140.0,
     )
 
@@ -62,12 +63,14 @@ def _outcome(name: str, peak: float) -> GuardedOutcome:
     return GuardedOutcome(
         onset_s=2.0,
         peak_force_n=peak,
+        contact_force_n=1.5 * peak,
         force_limit_n=140.0,
         within_limit=peak <= 140.0,
         energy_before_compliant_j=0.4,
         time_to_compliance_ms=30.0,
         force_to_move_n=None,
         probe_max_n=None,
+        probe_contact_force_n=None,
         tank_detected_live=True,
         fci_reflex=False,
         name=name,
@@ -228,6 +231,7 @@ def test_the_comparisons_json_keeps_the_keys_users_read() -> None:
         "latency_ms",
         "early_alarm",
         "peak_force_n",
+        "contact_force_n",
         "force_limit_n",
     }
     assert data["guarded_outcomes"][0]["name"] == "upper_arm_push"

@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from tankguard.analysis.battery.body_trace import BodyTrace
 from tankguard.analysis.battery.detector_study import RunSignals, alarm_episodes
 from tankguard.analysis.battery.detector_table import DetectorRow, detector_rows, table
 from tankguard.analysis.battery.statistics import wilson_interval
@@ -29,8 +30,7 @@ def _run(over: tuple[tuple[int, int], ...] = (), onset_ms: int | None = None) ->
         tcp_position=np.zeros((_TICKS, 3)),
         fci_collision=np.zeros(_TICKS, dtype=bool),
         onset_ns=None if onset_ms is None else onset_ms * 1_000_000,
-        contact_force=np.zeros(0),
-        energy_transferred=np.zeros((0, 2)),
+        body=BodyTrace.empty(),
         compliant_ns=None,
         detected_ns=None,
     )

@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from tankguard.analysis.battery.body_trace import BodyTrace
 from tankguard.analysis.battery.detector_study import RunSignals
 from tankguard.analysis.battery.probe import MOVED_M, ProbePush, ProbeRamp, force_to_move
 from tankguard.protocol.messages import TorqueCommand
@@ -22,8 +23,7 @@ def _run(positions: np.ndarray) -> RunSignals:
         tcp_position=positions,
         fci_collision=np.zeros(n, dtype=bool),
         onset_ns=None,
-        contact_force=np.zeros(0),
-        energy_transferred=np.zeros((0, 2)),
+        body=BodyTrace.empty(),
         compliant_ns=None,
         detected_ns=None,
     )

@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from tankguard.analysis.battery.body_trace import BodyTrace
 from tankguard.analysis.battery.detector_study import DETECTOR_NAMES, RunSignals
 from tankguard.analysis.battery.signals_file import SignalsFileError, load_signals, save_signals
 
@@ -21,8 +22,12 @@ def signals(onset_ns: int | None) -> RunSignals:
         tcp_position=rng.standard_normal((ticks, 3)),
         fci_collision=rng.random(ticks) < 0.3,
         onset_ns=onset_ns,
-        contact_force=rng.random(20),
-        energy_transferred=rng.random((20, 2)),
+        body=BodyTrace(
+            time_ns=np.arange(20, dtype=np.int64) * 1_000_000 + 3_000_007,
+            contact_force=rng.random(20),
+            compression=rng.random(20) * 1e-3,
+            energy=rng.random(20),
+        ),
         compliant_ns=None,
         detected_ns=12_000_007,
     )
@@ -41,7 +46,9 @@ def test_signals_read_back_as_they_were_saved(tmp_path: Path, onset_ns: int | No
     assert back.fci_collision.dtype == np.bool_
     for name in DETECTOR_NAMES:
         np.testing.assert_array_equal(back.signals[name], saved.signals[name])
-    np.testing.assert_array_equal(back.energy_transferred, saved.energy_transferred)
+    for field in ("time_ns", "contact_force", "compression", "energy"):
+        np.testing.assert_array_equal(getattr(back.body, field), getattr(saved.body, field))
+    assert back.body.time_ns.dtype == np.int64
 
 
 def test_a_truncated_or_missing_signals_file_is_named(tmp_path: Path) -> None:

@@ -17,6 +17,7 @@ from tankguard.analysis.battery.index import BUDGET_FILE, INDEX_FILE, BatteryDir
 from tankguard.analysis.battery.probe import ProbeRamp, force_to_move
 from tankguard.analysis.battery.results import BatteryReport
 from tankguard.analysis.battery.signals_file import load_signals
+from tankguard.cli.parser import main
 from tankguard.control.energy_budget import BudgetFileError, load_budget
 from tankguard.control.robot_model import RobotModel
 from tankguard.workflows.battery import KeepRecordings, run_battery
@@ -87,6 +88,9 @@ def test_one_training_run_gives_the_tanks_the_floor_and_offline_equals_live(
         np.testing.assert_array_equal(saved.time_ns, recorded.time_ns)
         np.testing.assert_array_equal(saved.fci_collision, recorded.fci_collision)
         assert (saved.onset_ns, saved.detected_ns) == (recorded.onset_ns, recorded.detected_ns)
+        for field in ("time_ns", "contact_force", "compression", "energy"):
+            saved_body, recorded_body = getattr(saved.body, field), getattr(recorded.body, field)
+            np.testing.assert_array_equal(saved_body, recorded_body, err_msg=field)
     page = report.page
     assert page.is_file()
     for figure in ("roc.png", "latency.png", "forces.png", "summary.png"):
@@ -136,6 +140,27 @@ def test_the_tanks_detect_the_clamped_chest_and_the_arm_then_yields(
         # The judged run's hours are its recording's span; its alarms, at least one a run.
         assert 0.0 < row.nominal_hours < 0.1
         assert row.false_alarms >= row.false_positives
+
+
+def test_the_misses_command_explains_the_tanks_on_the_battery(
+    battery: tuple[Path, BatteryReport], capsys: pytest.CaptureFixture[str]
+) -> None:
+    out, report = battery
+    runs = out / "runs"
+    assert main(["misses", str(runs), "--json"]) == 0
+    printed = json.loads(capsys.readouterr().out)
+    (collision,) = report.comparison.collision_runs
+    (row,) = printed["rows"]
+    assert printed["collisions"] == 1
+    assert printed["in_time"] + printed["late"] + printed["missed"] == 1
+    assert row["name"] == collision.name
+    assert row["latency_ms"] == collision.latency_ms["tank"]
+    # The chest met late in the approach: the arm moving, energy into the chest, its spring
+    # pressed; the detection window's peak is at most the whole run's.
+    assert row["tcp_speed_mm_s"] > 5.0
+    assert row["energy_mj"] > 0.0
+    assert 0.0 < row["peak_force_n"] <= collision.peak_force_n
+    assert (runs / "figures" / "misses.png").stat().st_size > 1000
 
 
 def test_a_probe_that_never_moves_the_arm_gives_none(

@@ -48,7 +48,8 @@ def test_a_blind_chest_collision_over_the_services_has_its_onset_and_signals(
     run = read_signals(output, model)
     assert run.onset_ns is not None
     assert run.onset_ns < arrive * 1e9 + 0.1e9  # the TCP meets the chest about when planned
-    assert run.contact_force.max() > 10.0
+    assert run.body.contact_force.max() > 10.0
+    assert run.body.compression.max() > 0.0  # the chest's spring pressed
     ticks = run.time_ns.size
     for name in ("tank", "builtin", "observer"):
         assert run.signals[name].shape[0] == ticks, name

@@ -59,7 +59,8 @@ def test_live_and_offline_detection_of_a_human_collision_agree(
     )
     run = read_signals(tmp_path / "c.mcap", model)
     assert run.onset_ns is not None
-    assert run.contact_force.max() > 10.0
+    assert run.body.contact_force.max() > 10.0
+    assert run.body.compression.max() > 0.0  # the chest's spring pressed
     for name, detection in live.items():
         offline = first_alarm(run, name, thresholds[name])
         assert (None if detection is None else detection.time) == offline, name

@@ -1,5 +1,5 @@
-"""`tankguard experiment BATTERY`, `tankguard compare DIR`, `tankguard sweep DIR`: run a battery,
-print its comparison (a table, or JSON)."""
+"""`tankguard experiment BATTERY`, `tankguard compare DIR`, `tankguard sweep DIR`, `tankguard
+misses DIR`: run a battery, print its comparison or the tanks' misses (a table, or JSON)."""
 
 from __future__ import annotations
 
@@ -10,13 +10,16 @@ import json
 from rich.console import Console
 from rich.table import Table
 
-from tankguard.analysis.battery.comparison import report_battery, sweep_dir
+from tankguard.analysis.battery.comparison import load_battery_runs, report_battery, sweep_dir
+from tankguard.analysis.battery.index import FIGURES_DIR
+from tankguard.analysis.battery.miss_analysis import LATE_MS, MissAnalysis, miss_analysis
+from tankguard.analysis.battery.miss_figure import write_miss_figure
 from tankguard.analysis.battery.results import BatteryReport
 from tankguard.analysis.battery.statistics import percent_with_interval
 from tankguard.workflows.battery import KeepRecordings, run_battery
 from tankguard.workflows.run_pool import dask_pool
 
-__all__ = ["compare_dir", "experiment", "print_battery", "sweep"]
+__all__ = ["compare_dir", "experiment", "misses", "print_battery", "sweep"]
 
 
 def _number(value: float | None) -> str:
@@ -32,7 +35,8 @@ def print_battery(report: BatteryReport, as_json: bool) -> None:
     view = Table(
         title=f"detectors on battery {result.battery}",
         caption="rates with their 95 % Wilson interval in brackets; false alarms: the judged "
-        "nominal runs' alarm episodes, and per hour of them",
+        "nominal runs' alarm episodes, and per hour of them; peak: the body's force (its "
+        "spring's K x), before the probe",
     )
     columns = ("detector", "detected", "median ms", "p90 ms", "max ms", "false pos.")
     for column in (*columns, "false alarms", "median peak N"):
@@ -87,4 +91,53 @@ def compare_dir(args: argparse.Namespace) -> int:
 
 def sweep(args: argparse.Namespace) -> int:
     print(json.dumps(sweep_dir(args.dir).to_json(), indent=1))
+    return 0
+
+
+def _print_misses(analysis: MissAnalysis) -> None:
+    view = Table(
+        title=f"the tanks' misses and late detections (> {LATE_MS:.0f} ms) on battery "
+        f"{analysis.battery}",
+        caption="energy: to the body over the detection window; speed: the TCP's before the "
+        "contact; excess: the nearest tank past its bounds (negative: inside); force: K x",
+    )
+    columns = ("collision", "region", "phase", "part", "tanks ms", "energy mJ", "speed mm/s")
+    for column in (*columns, "excess mJ", "contact ms", "force N", "causes"):
+        view.add_column(column)
+    for row in analysis.flagged:
+        view.add_row(
+            row.name,
+            row.region,
+            row.phase or "–",
+            "clamped" if row.constrained else "free",
+            "early alarm"
+            if row.early_alarm
+            else "missed"
+            if row.latency_ms is None
+            else f"{row.latency_ms:.0f}",
+            f"{row.energy_mj:.3g}",
+            f"{row.tcp_speed_mm_s:.1f}",
+            f"{row.tank_excess_mj:.3g}",
+            f"{row.contact_ms:.0f}",
+            f"{row.peak_force_n:.1f}",
+            ", ".join(row.causes) or "the bound",
+        )
+    Console().print(view)
+    print(
+        f"{analysis.collisions} collisions touched: {analysis.in_time} detected within "
+        f"{LATE_MS:.0f} ms, {analysis.late} late, {analysis.missed} missed; "
+        f"{analysis.invisible} of the {analysis.late + analysis.missed} invisible to any energy "
+        "detector (a still arm and a touch below the floor)"
+    )
+
+
+def misses(args: argparse.Namespace) -> int:
+    analysis = miss_analysis(load_battery_runs(args.dir))
+    figure = write_miss_figure(analysis, args.dir / FIGURES_DIR / "misses.png")
+    if args.json:
+        print(json.dumps(analysis.to_json(), indent=1))
+        return 0
+    _print_misses(analysis)
+    if figure is not None:
+        print(f"figure: {figure}")
     return 0

@@ -37,9 +37,10 @@ def _step(text: str) -> None:
 def _detector_table(blind: CollisionRow, guarded: GuardedOutcome) -> None:
     view = Table(
         title=f"detectors on the {blind.name} collision (blind run: nothing reacts)",
-        caption=f"peak force on the {blind.region}: {blind.peak_force_n:.1f} N blind, "
-        f"{guarded.peak_force_n:.1f} N guarded (ISO/TS 15066 limit "
-        f"{blind.force_limit_n:.0f} N)",
+        caption=f"peak force on the {blind.region} (its spring, K x): "
+        f"{blind.peak_force_n:.1f} N blind, {guarded.peak_force_n:.1f} N guarded "
+        f"(ISO/TS 15066 limit {blind.force_limit_n:.0f} N); on the contact "
+        f"{blind.contact_force_n:.1f} and {guarded.contact_force_n:.1f} N",
     )
     view.add_column("detector")
     view.add_column("alarm after contact", justify="right")

@@ -304,7 +304,7 @@ def _add_profile_parser(sub: argparse._SubParsersAction[_ExactParser]) -> None:
 
 
 def _add_experiment_parsers(sub: argparse._SubParsersAction[_ExactParser]) -> None:
-    """experiment, compare and sweep: cli.battery's commands."""
+    """experiment, compare, sweep and misses: cli.battery's commands."""
     p = sub.add_parser("experiment", help="run a battery of nominal and collision scenarios")
     p.add_argument("battery", type=Path)
     p.add_argument("--output", "-o", type=Path, default=Path("recordings/battery"))
@@ -354,6 +354,12 @@ def _add_experiment_parsers(sub: argparse._SubParsersAction[_ExactParser]) -> No
     p = sub.add_parser("sweep", help="each detector's ROC over a battery directory (JSON)")
     p.add_argument("dir", type=Path)
     p.set_defaults(run=_LazyCommand("tankguard.cli.battery:sweep"))
+    p = sub.add_parser(
+        "misses", help="the tanks' misses and late detections on a battery directory, and why"
+    )
+    p.add_argument("dir", type=Path)
+    p.add_argument("--json", action="store_true", help="one JSON object on stdout")
+    p.set_defaults(run=_LazyCommand("tankguard.cli.battery:misses"))
 
 
 def main(argv: Sequence[str] | None = None) -> int:

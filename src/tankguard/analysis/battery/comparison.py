@@ -4,6 +4,7 @@ collision's row and guarded outcome, each detector's ROC (`tankguard compare`, `
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -41,46 +42,58 @@ from tankguard.analysis.battery.results import (
 from tankguard.analysis.battery.signals_file import load_signals
 from tankguard.control.energy_budget import EnergyBudget, load_budget
 from tankguard.control.robot_model import RobotModel
+from tankguard.protocol.body_regions import region_model
 
 __all__ = [
+    "BatteryRuns",
     "collision_outcome",
     "collision_row",
     "compare",
     "live_alarms",
+    "load_battery_runs",
     "report_battery",
     "sweep_dir",
 ]
 
 
-def _peak_force(run: RunSignals) -> float:
-    """[N] the largest contact force on the body part (0 without contact), to 0.01 N."""
-    return round(float(run.contact_force.max()), 2) if run.contact_force.size else 0.0
+def _probe_start_ns(run: RunSignals, probe: ProbeRamp | None) -> float:
+    """[ns] when the probe's push begins on the run's clock (inf without a probe)."""
+    if probe is None or not run.time_ns.size:
+        return math.inf
+    return float(run.time_ns[0]) + probe.start_s * 1e9
 
 
 def collision_outcome(run: RunSignals, part: BodyPart, probe: ProbeRamp | None) -> GuardedOutcome:
-    """The physical outcome of a guarded collision run (sim truth, evaluation only)."""
-    limit, peak = part.force_limit_n, _peak_force(run)
+    """The physical outcome of a guarded collision run (sim truth, evaluation only).
+
+    The collision's forces are those before the probe begins: the probe's push, by design,
+    drives the compliant arm, back into the part too, and its contact is reported apart."""
+    stiffness = region_model(part.region).stiffness
+    probe_at = _probe_start_ns(run, probe)
+    collision = run.body.peaks(stiffness, end_ns=probe_at)
     energy = None
-    if run.energy_transferred.size:
-        times, values = run.energy_transferred[:, 0], run.energy_transferred[:, 1]
-        until = run.compliant_ns if run.compliant_ns is not None else times[-1]
-        energy = float(values[times <= until][-1]) if (times <= until).any() else 0.0
+    if run.body.time_ns.size:
+        until = run.compliant_ns if run.compliant_ns is not None else run.body.time_ns[-1]
+        energy = run.body.energy_until(min(until, probe_at))
     onset = run.onset_ns
-    probe_ns = np.inf if probe is None else probe.start_s * 1e9
     return GuardedOutcome(
         onset_s=None if onset is None else onset * 1e-9,
-        peak_force_n=peak,
-        force_limit_n=limit,
-        within_limit=peak <= limit,
+        peak_force_n=collision.body_force_n,
+        contact_force_n=collision.contact_force_n,
+        force_limit_n=part.force_limit_n,
+        within_limit=collision.body_force_n <= part.force_limit_n,
         energy_before_compliant_j=None if energy is None else round(energy, 4),
         time_to_compliance_ms=None
         if onset is None or run.compliant_ns is None
         else round((run.compliant_ns - onset) * 1e-6, 1),
         force_to_move_n=None if probe is None else force_to_move(run, probe),
         probe_max_n=None if probe is None else probe.max_force_n,
+        probe_contact_force_n=None
+        if probe is None
+        else run.body.peaks(stiffness, start_ns=probe_at).contact_force_n,
         tank_detected_live=run.detected_ns is not None,
         # Before the probe: pushing the arm hard enough trips the robot's reflex by design.
-        fci_reflex=bool(run.fci_collision[run.time_ns - run.time_ns[0] < probe_ns].any()),
+        fci_reflex=bool(run.fci_collision[run.time_ns < probe_at].any()),
         name=part.name,
     )
 
@@ -96,7 +109,7 @@ def live_alarms(run: RunSignals) -> dict[str, int | None]:
 
 
 @dataclass(frozen=True)
-class _BatteryRuns:
+class BatteryRuns:
     """A battery directory's runs, read back: each collision's blind and guarded run with its
     scenario and probe, and the live tanks' budget."""
 
@@ -110,7 +123,7 @@ class _BatteryRuns:
     failed: tuple[FailedRun, ...]
 
 
-def _load(out: Path) -> _BatteryRuns:
+def load_battery_runs(out: Path) -> BatteryRuns:
     index = read_index(out)
     budget = load_budget(out / BUDGET_FILE)
     model = RobotModel()
@@ -136,7 +149,7 @@ def _load(out: Path) -> _BatteryRuns:
             f"{out}: no training runs (an index of an older tankguard?): run "
             "`tankguard experiment` into it again"
         )
-    return _BatteryRuns(
+    return BatteryRuns(
         index.battery, training, judged, blind, guarded, budget, index.refused, index.failed
     )
 
@@ -144,7 +157,9 @@ def _load(out: Path) -> _BatteryRuns:
 def collision_row(
     run: RunSignals, part: BodyPart, results: Mapping[str, CollisionResult]
 ) -> CollisionRow:
-    """A blind collision run's row: each detector's latency, the peak force against its limit."""
+    """A blind collision run's row: each detector's latency, the peak forces (the body's against
+    its limit)."""
+    peaks = run.body.peaks(region_model(part.region).stiffness)
     return CollisionRow(
         name=part.name,
         region=part.region,
@@ -152,7 +167,8 @@ def collision_row(
         constrained=part.constrained,
         latency_ms={name: r.latency_ms for name, r in results.items()},
         early_alarm={name: r.early for name, r in results.items()},
-        peak_force_n=_peak_force(run),
+        peak_force_n=peaks.body_force_n,
+        contact_force_n=peaks.contact_force_n,
         force_limit_n=part.force_limit_n,
     )
 
@@ -162,19 +178,19 @@ def compare(out: Path) -> Comparison:
 
     median_peak_force_n: the tanks', from the guarded runs (they react); the others', from the
     blind runs, where only the robot's own reflex (at the task's thresholds) reacts."""
-    return _comparison(_load(out))
+    return _comparison(load_battery_runs(out))
 
 
 def report_battery(out: Path) -> BatteryReport:
     """compare's table, and its figures and page in out/FIGURES_DIR."""
-    runs = _load(out)
+    runs = load_battery_runs(out)
     result = _comparison(runs)
     figures = out / FIGURES_DIR
     paths = write_battery_figures(result, _sweep_runs(runs), figures)
     return BatteryReport(result, page=write_battery_page(result, paths, figures))
 
 
-def _comparison(runs: _BatteryRuns) -> Comparison:
+def _comparison(runs: BatteryRuns) -> Comparison:
     half_width = 0.5 * (runs.budget.upper - runs.budget.lower)
     blind = [run for run, _ in runs.blind]
     detectors = detector_rows(tune(runs.training))
@@ -213,9 +229,9 @@ def _comparison(runs: _BatteryRuns) -> Comparison:
 
 def sweep_dir(out: Path) -> SweepCurves:
     """Each detector's ROC over a battery directory."""
-    return _sweep_runs(_load(out))
+    return _sweep_runs(load_battery_runs(out))
 
 
-def _sweep_runs(runs: _BatteryRuns) -> SweepCurves:
+def _sweep_runs(runs: BatteryRuns) -> SweepCurves:
     blind = [run for run, _ in runs.blind]
     return sweep(tune(runs.training), runs.judged, blind)

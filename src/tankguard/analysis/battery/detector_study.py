@@ -21,6 +21,7 @@ from typing import Final
 import numpy as np
 import numpy.typing as npt
 
+from tankguard.analysis.battery.body_trace import BodyTrace
 from tankguard.analysis.errors import AnalysisError
 from tankguard.control.detection import (
     ExternalTorqueSignal,
@@ -76,8 +77,8 @@ def signal_sources(model: RobotModel) -> dict[str, SignalSource]:
 @dataclass(frozen=True, eq=False)
 class RunSignals:
     """One run: its ticks' times [ns], each detector's signals (ticks x channels), the TCP's
-    measured position (ticks x 3) [m], the human's truth (if any), the robot's own collision
-    flags and the safety layer's compliance time."""
+    measured position (ticks x 3) [m], the body part's truth (empty without one), the robot's
+    own collision flags and the safety layer's compliance time."""
 
     path: str
     time_ns: npt.NDArray[np.int64]
@@ -85,8 +86,7 @@ class RunSignals:
     tcp_position: Vector
     fci_collision: npt.NDArray[np.bool_]
     onset_ns: int | None
-    contact_force: Vector
-    energy_transferred: Vector
+    body: BodyTrace
     compliant_ns: int | None
     detected_ns: int | None
 
@@ -145,10 +145,12 @@ def read_signals(path: str | os.PathLike[str], model: RobotModel) -> RunSignals:
             ]
         ),
         onset_ns=min(onsets) if onsets else None,
-        contact_force=np.array([np.linalg.norm(humans[s].contact_force) for s in human_seqs]),
-        energy_transferred=np.array(
-            [[humans[s].time, humans[s].energy_transferred] for s in human_seqs]
-        ).reshape(-1, 2),
+        body=BodyTrace(
+            time_ns=np.array([humans[s].time for s in human_seqs], dtype=np.int64),
+            contact_force=np.array([np.linalg.norm(humans[s].contact_force) for s in human_seqs]),
+            compression=np.array([humans[s].compression for s in human_seqs]),
+            energy=np.array([humans[s].energy_transferred for s in human_seqs]),
+        ),
         compliant_ns=compliant,
         detected_ns=detected,
     )

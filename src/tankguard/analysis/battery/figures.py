@@ -3,10 +3,10 @@
 From compare's result and sweep's ROC curves: roc.png (each curve's false-positive rate against
 its detection rate), latency.png (each detector's latency per collision scenario, with misses and
 early alarms in a strip of their own above it), forces.png (the blind and the guarded run's peak
-contact force per scenario against the region's ISO/TS 15066 limit) and summary.png (detection
-and false-positive rate with their 95 % Wilson intervals, median, p90 and max latency per
-detector). A figure whose data is absent (no
-curves, no collision runs) is not written: an empty plot would read as a result.
+body force, K x before the probe, per scenario against the region's ISO/TS 15066 limit) and
+summary.png (detection and false-positive rate with their 95 % Wilson intervals, median, p90 and
+max latency per detector). A figure whose data is absent (no curves, no collision runs) is not
+written: an empty plot would read as a result.
 """
 
 from __future__ import annotations
@@ -188,8 +188,8 @@ def _forces_figure(runs: Sequence[CollisionRow], outcomes: Sequence[GuardedOutco
     ax.plot(x, limits, "_", color="black", ms=16, mew=2, ls="none", label="ISO/TS 15066 limit")
     # A fifth above the highest point: the legend's row, clear of the data.
     ax.set_ylim(0.0, 1.2 * float(np.nanmax([*before, *after, *limits])))
-    ax.set_ylabel("peak contact force [N]")
-    ax.set_title("Peak contact force per collision scenario", fontsize=10)
+    ax.set_ylabel("peak force on the body (its spring, K x) [N]")
+    ax.set_title("Peak body force per collision scenario, before any probe", fontsize=10)
     ax.grid(True, axis="y", lw=0.3)
     ax.legend(fontsize=7, ncol=3, loc="upper left")
     left, bottom = _scenario_axis(ax, labels, (width, height))
@@ -293,7 +293,7 @@ _COLUMNS: Final = (
     "false positives",
     "false-positive rate [95 % CI]",
     "false alarms (per nominal hour)",
-    "median peak force [N]",
+    "median peak body force [N]",
     "thresholds",
 )
 

@@ -18,7 +18,8 @@ __all__ = ["BatteryReport", "CollisionRow", "Comparison", "GuardedOutcome", "Tan
 @dataclass(frozen=True)
 class CollisionRow(JsonRecord):
     """A blind collision run: its body part, each detector's latency [ms] (None: missed) and
-    whether it alarmed before the contact, the peak contact force against the part's limit [N]."""
+    whether it alarmed before the contact, the body's peak force (its spring's K x) against the
+    part's limit and the contact's on the pad [N] (analysis.battery.body_trace)."""
 
     name: str
     region: str
@@ -27,25 +28,29 @@ class CollisionRow(JsonRecord):
     latency_ms: Mapping[str, float | None]
     early_alarm: Mapping[str, bool]
     peak_force_n: float
+    contact_force_n: float
     force_limit_n: float
 
 
 @dataclass(frozen=True)
 class GuardedOutcome(JsonRecord):
     """The physical outcome of a guarded collision run (sim truth, evaluation only): contact
-    onset [s], peak force against the limit [N], the energy into the part before the arm turned
-    compliant [J], how long that took [ms], the probe's push that moved the arm and its largest
-    [N] (None without a probe), whether the tanks detected live, whether the robot's reflex
-    tripped before the probe."""
+    onset [s]; before the probe, the body's peak force (K x) against the limit and the contact's
+    on the pad [N]; the energy into the part before the arm turned compliant [J], how long that
+    took [ms]; the probe's push that moved the arm, its largest, and the contact force on the pad
+    from the probe's start on [N] (None without a probe); whether the tanks detected live,
+    whether the robot's reflex tripped before the probe."""
 
     onset_s: float | None
     peak_force_n: float
+    contact_force_n: float
     force_limit_n: float
     within_limit: bool
     energy_before_compliant_j: float | None
     time_to_compliance_ms: float | None
     force_to_move_n: float | None
     probe_max_n: float | None
+    probe_contact_force_n: float | None
     tank_detected_live: bool
     fci_reflex: bool
     name: str

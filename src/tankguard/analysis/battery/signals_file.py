@@ -14,6 +14,7 @@ from typing import Final
 
 import numpy as np
 
+from tankguard.analysis.battery.body_trace import BodyTrace
 from tankguard.analysis.battery.detector_study import DETECTOR_NAMES, RunSignals
 from tankguard.analysis.errors import AnalysisError
 from tankguard.control.npz_file import load_npz, save_npz
@@ -22,14 +23,17 @@ from tankguard.protocol.robot import Vector
 __all__ = ["SIGNALS_SUFFIX", "SignalsFileError", "load_signals", "save_signals"]
 
 SIGNALS_SUFFIX: Final = ".signals.npz"
-_VERSION: Final = 1
+# 2: the body part's truth as its own ticks with the spring's compression (1 had no compression).
+_VERSION: Final = 2
 _ARRAYS: Final = (
     "time_ns",
     *(f"signal_{name}" for name in DETECTOR_NAMES),
     "tcp_position",
     "fci_collision",
-    "contact_force",
-    "energy_transferred",
+    "body_time_ns",
+    "body_contact_force",
+    "body_compression",
+    "body_energy",
 )
 
 
@@ -44,8 +48,10 @@ def save_signals(run: RunSignals, path: Path) -> None:
         **{f"signal_{name}": run.signals[name] for name in DETECTOR_NAMES},
         "tcp_position": run.tcp_position,
         "fci_collision": run.fci_collision.astype(np.float64),
-        "contact_force": run.contact_force,
-        "energy_transferred": run.energy_transferred,
+        "body_time_ns": run.body.time_ns.astype(np.float64),
+        "body_contact_force": run.body.contact_force,
+        "body_compression": run.body.compression,
+        "body_energy": run.body.energy,
     }
     metadata = {
         "recording": run.path,
@@ -83,8 +89,12 @@ def load_signals(path: Path) -> RunSignals:
         tcp_position=arrays["tcp_position"],
         fci_collision=arrays["fci_collision"].astype(np.bool_),
         onset_ns=_time(metadata, "onset_ns", path),
-        contact_force=arrays["contact_force"],
-        energy_transferred=arrays["energy_transferred"],
+        body=BodyTrace(
+            time_ns=arrays["body_time_ns"].astype(np.int64),
+            contact_force=arrays["body_contact_force"],
+            compression=arrays["body_compression"],
+            energy=arrays["body_energy"],
+        ),
         compliant_ns=_time(metadata, "compliant_ns", path),
         detected_ns=_time(metadata, "detected_ns", path),
     )

@@ -1,0 +1,169 @@
+"""Why the tanks miss a collision or see it late, read from its blind run (`tankguard misses`).
+
+For every collision run with contact, over the detection window after the onset (the window a
+detection counts in, detector_table.DETECTION_WINDOW_NS, to the run's end at most):
+
+- energy_mj: the energy transferred to the body part (the work on its spring and damper);
+- tcp_speed_mm_s: the TCP's measured speed over the STILL_WINDOW_NS before the onset;
+- tank_excess_mj: how far the nearest tank came past its bounds (negative: how far inside it
+  stayed), the tanks' own reading of the collision;
+- contact_ms: how long the pad was touched; peak_force_n: the body's peak force (K x).
+
+A miss or a late detection (latency over LATE_MS) gets its causes: "still arm" (the TCP slower
+than STILL_MM_S: the contact does almost no work on the arm, tau dq ~ 0) and "below the floor"
+(under TANK_FLOOR_J reached the body: less than the tanks' bounds are ever narrowed to). Both
+together make it invisible to any energy detector; one alone, or none (the bound was wide where
+the energy passed), is a miss an energy detector could see with narrower bounds.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Final
+
+import numpy as np
+
+from tankguard.analysis.battery.comparison import BatteryRuns
+from tankguard.analysis.battery.detector_study import RunSignals
+from tankguard.analysis.battery.detector_table import (
+    DETECTION_WINDOW_NS,
+    TANK_FLOOR_J,
+    CollisionResult,
+    collision_result,
+    detector_rows,
+    tune,
+)
+from tankguard.analysis.battery.index import BodyPart
+from tankguard.protocol.body_regions import region_model
+from tankguard.protocol.json_record import JsonRecord
+
+__all__ = [
+    "LATE_MS",
+    "STILL_MM_S",
+    "STILL_WINDOW_NS",
+    "MissAnalysis",
+    "MissCause",
+    "miss_analysis",
+    "miss_cause",
+]
+
+LATE_MS: Final = 50.0
+STILL_MM_S: Final = 5.0
+STILL_WINDOW_NS: Final = 20_000_000
+_INVISIBLE: Final = frozenset({"still arm", "below the floor"})
+
+
+@dataclass(frozen=True)
+class MissCause(JsonRecord):
+    """One collision the tanks missed (latency None) or saw late, and what it was (module doc)."""
+
+    name: str
+    region: str
+    phase: str | None
+    constrained: bool
+    latency_ms: float | None
+    early_alarm: bool
+    energy_mj: float
+    tcp_speed_mm_s: float
+    tank_excess_mj: float
+    contact_ms: float
+    peak_force_n: float
+    causes: tuple[str, ...]
+
+    @property
+    def flagged(self) -> bool:
+        """Missed (an early alarm included) or late."""
+        return self.latency_ms is None or self.latency_ms > LATE_MS
+
+    @property
+    def invisible(self) -> bool:
+        """Whether no energy detector could see it: a still arm and a transient touch."""
+        return set(self.causes) >= _INVISIBLE
+
+
+@dataclass(frozen=True)
+class MissAnalysis(JsonRecord):
+    """A battery's collisions with contact: the tanks' detections in time, late and missed, the
+    flagged ones no energy detector can see, and every collision's row."""
+
+    battery: str
+    collisions: int
+    in_time: int
+    late: int
+    missed: int
+    invisible: int
+    rows: tuple[MissCause, ...]
+
+    @property
+    def flagged(self) -> tuple[MissCause, ...]:
+        """The rows missed or late."""
+        return tuple(r for r in self.rows if r.flagged)
+
+
+def _speed_mm_s(run: RunSignals, at_ns: int) -> float:
+    """[mm/s] the TCP's mean speed over the STILL_WINDOW_NS before at_ns."""
+    end = int(np.searchsorted(run.time_ns, at_ns))
+    start = int(np.searchsorted(run.time_ns, at_ns - STILL_WINDOW_NS))
+    end = min(end, run.time_ns.size - 1)
+    if end <= start:
+        return 0.0
+    moved = float(np.linalg.norm(run.tcp_position[end] - run.tcp_position[start]))
+    return 1e3 * moved / (float(run.time_ns[end] - run.time_ns[start]) * 1e-9)
+
+
+def miss_cause(run: RunSignals, part: BodyPart, result: CollisionResult) -> MissCause:
+    """The collision's figures over its detection window and, if the tanks' result missed it
+    or was late, its causes; run must have touched (onset_ns set)."""
+    if run.onset_ns is None:
+        raise ValueError(f"{run.path}: no contact, nothing to explain")
+    onset, end = run.onset_ns, run.onset_ns + DETECTION_WINDOW_NS
+    body = run.body
+    window = (body.time_ns >= onset) & (body.time_ns < end)
+    energy = body.energy_until(end) - body.energy_until(onset - 1)
+    ticks = (run.time_ns >= onset) & (run.time_ns < end)
+    excess = float(run.signals["tank"][ticks].max()) if ticks.any() else -np.inf
+    speed = _speed_mm_s(run, onset)
+    latency_ms = result.latency_ms
+    causes: list[str] = []
+    if latency_ms is None or latency_ms > LATE_MS:
+        if speed < STILL_MM_S:
+            causes.append("still arm")
+        if energy < TANK_FLOOR_J:
+            causes.append("below the floor")
+    period_ms = 1.0 if body.time_ns.size < 2 else float(np.median(np.diff(body.time_ns))) * 1e-6
+    return MissCause(
+        name=part.name,
+        region=part.region,
+        phase=part.phase,
+        constrained=part.constrained,
+        latency_ms=latency_ms,
+        early_alarm=result.early,
+        energy_mj=round(1e3 * energy, 3),
+        tcp_speed_mm_s=round(speed, 1),
+        tank_excess_mj=round(1e3 * excess, 3),
+        contact_ms=round(float((body.contact_force[window] > 0.0).sum()) * period_ms, 1),
+        peak_force_n=body.peaks(region_model(part.region).stiffness, onset, end).body_force_n,
+        causes=tuple(causes),
+    )
+
+
+def miss_analysis(runs: BatteryRuns) -> MissAnalysis:
+    """The analysis of a battery's blind collision runs, the tanks at their calibrated bounds
+    (the comparison's "tank" row)."""
+    (tank,) = (row for row in detector_rows(tune(runs.training)) if row.name == "tank")
+    rows = tuple(
+        miss_cause(run, part, collision_result(run, tank))
+        for run, part in runs.blind
+        if run.onset_ns is not None
+    )
+    flagged = [r for r in rows if r.flagged]
+    missed = sum(r.latency_ms is None for r in flagged)
+    return MissAnalysis(
+        battery=runs.name,
+        collisions=len(rows),
+        in_time=len(rows) - len(flagged),
+        late=len(flagged) - missed,
+        missed=missed,
+        invisible=sum(r.invisible for r in flagged),
+        rows=rows,
+    )
