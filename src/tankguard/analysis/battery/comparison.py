@@ -124,6 +124,8 @@ class BatteryRuns:
 
 
 def load_battery_runs(out: Path) -> BatteryRuns:
+    """A battery directory's runs (their signals files, or their MCAPs where an older index
+    has no signals) and budget; BatteryDirError or SignalsFileError naming what is wrong."""
     index = read_index(out)
     budget = load_budget(out / BUDGET_FILE)
     model = RobotModel()
