@@ -26,10 +26,20 @@ from matplotlib.figure import Figure
 from tankguard.protocol.messages import SafetyEvent, SafetyEventKind
 from tankguard.protocol.robot import NUM_JOINTS
 
-__all__ = ["MAX_POINTS", "Series", "decimate", "event_lines", "joint_figure", "save", "xyz_figure"]
+__all__ = [
+    "DPI",
+    "MAX_POINTS",
+    "Series",
+    "decimate",
+    "event_lines",
+    "joint_figure",
+    "save",
+    "xyz_figure",
+]
 
 MAX_POINTS: Final = 2000
-_DPI: Final = 90
+DPI: Final = 90
+"""Every figure's resolution, the battery's too."""
 _EVENT_STYLE: Final = {
     SafetyEventKind.COLLISION_DETECTED: ("red", "collision detected"),
     SafetyEventKind.DRAIN_STARTED: ("orange", "drain started"),
@@ -89,7 +99,7 @@ def joint_figure(
     title: str, unit: str, series: Sequence[Series], events: Sequence[SafetyEvent] = ()
 ) -> Figure:
     """Seven stacked axes, one per joint, sharing the time axis."""
-    figure, axes = plt.subplots(NUM_JOINTS, 1, sharex=True, figsize=(9.0, 11.0), dpi=_DPI)
+    figure, axes = plt.subplots(NUM_JOINTS, 1, sharex=True, figsize=(9.0, 11.0), dpi=DPI)
     for j, ax in enumerate(axes):
         for line in series:
             t, y = decimate(line.t, line.values[:, j])
@@ -108,7 +118,7 @@ def joint_figure(
 
 def xyz_figure(title: str, t: Array, position: Array, events: Sequence[SafetyEvent] = ()) -> Figure:
     """The TCP's x, y, z against time (Fig. 13), and its path seen from above."""
-    figure = plt.figure(figsize=(11.0, 7.0), dpi=_DPI)
+    figure = plt.figure(figsize=(11.0, 7.0), dpi=DPI)
     grid = figure.add_gridspec(3, 2, width_ratios=(1.6, 1.0))
     td, pd = decimate(t, position)
     for k, name in enumerate("xyz"):

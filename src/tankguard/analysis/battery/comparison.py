@@ -42,7 +42,6 @@ from tankguard.analysis.battery.results import (
 from tankguard.analysis.battery.signals_file import load_signals
 from tankguard.control.energy_budget import EnergyBudget, load_budget
 from tankguard.control.robot_model import RobotModel
-from tankguard.protocol.body_regions import region_model
 
 __all__ = [
     "BatteryRuns",
@@ -68,7 +67,7 @@ def collision_outcome(run: RunSignals, part: BodyPart, probe: ProbeRamp | None) 
 
     The collision's forces are those before the probe begins: the probe's push, by design,
     drives the compliant arm, back into the part too, and its contact is reported apart."""
-    stiffness = region_model(part.region).stiffness
+    stiffness = part.stiffness
     probe_at = _probe_start_ns(run, probe)
     collision = run.body.peaks(stiffness, end_ns=probe_at)
     energy = None
@@ -161,7 +160,7 @@ def collision_row(
 ) -> CollisionRow:
     """A blind collision run's row: each detector's latency, the peak forces (the body's against
     its limit)."""
-    peaks = run.body.peaks(region_model(part.region).stiffness)
+    peaks = run.body.peaks(part.stiffness)
     return CollisionRow(
         name=part.name,
         region=part.region,

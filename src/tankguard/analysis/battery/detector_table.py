@@ -44,6 +44,7 @@ __all__ = [
     "BUILTIN_SETTINGS",
     "DETECTION_WINDOW_NS",
     "TANK_FLOOR_J",
+    "TANK_ROW",
     "TUNED_SOURCES",
     "TUNING_MARGIN",
     "CollisionResult",
@@ -68,7 +69,6 @@ TANK_FLOOR_J: Final = 0.001
 random walk that 1e-3 rad/s of velocity noise on ~1 N m of torque gives a tank over the 30 s
 task (0.17 mJ)."""
 DETECTION_WINDOW_NS: Final = 2_000_000_000
-_TANK_ZERO: Final = np.zeros(NUM_JOINTS)
 TUNED_SOURCES: Final = ("builtin", "observer")
 BUILTIN_SETTINGS: Final[Mapping[str, Vector]] = {
     "builtin_franka_ros": FRANKA_ROS_THRESHOLDS,
@@ -86,6 +86,10 @@ class DetectorRow:
     thresholds: Vector
 
 
+TANK_ROW: Final = DetectorRow("tank", "tank", np.zeros(NUM_JOINTS))
+"""The tanks' row: an alarm once a tank leaves its bounds (tuned through the bounds, not here)."""
+
+
 def tuned_thresholds(training: Sequence[RunSignals], source: str) -> Vector:
     """Per channel, TUNING_MARGIN x the largest training signal."""
     peak: Vector = np.max([run.signals[source].max(axis=0) for run in training], axis=0)
@@ -101,7 +105,7 @@ def tune(training: Sequence[RunSignals]) -> dict[str, Vector]:
 def detector_rows(tuned: Mapping[str, Vector]) -> list[DetectorRow]:
     """The table's rows at tune's thresholds (the tanks: tuned through their bounds)."""
     return [
-        DetectorRow("tank", "tank", _TANK_ZERO),
+        TANK_ROW,
         *(DetectorRow(name, "builtin", at) for name, at in BUILTIN_SETTINGS.items()),
         DetectorRow("builtin_tuned", "builtin", np.asarray(tuned["builtin"])),
         DetectorRow("observer_tuned", "observer", np.asarray(tuned["observer"])),

@@ -30,11 +30,10 @@ from matplotlib.figure import Figure
 from tankguard.analysis.battery.detector_table import DetectorSummary, RocPoint, SweepCurves
 from tankguard.analysis.battery.results import CollisionRow, Comparison, GuardedOutcome
 from tankguard.analysis.battery.statistics import percent_with_interval
-from tankguard.analysis.run_figures import save
+from tankguard.analysis.run_figures import DPI, save
 
 __all__ = ["write_battery_figures", "write_battery_page"]
 
-_DPI: Final = 90  # as the run figures'
 _TICK_PT: Final = 7.0
 _COLORS: Final = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown")
 _MARKERS: Final = ("o", "s", "D", "^", "v", "P")
@@ -91,7 +90,7 @@ def _scale_labels(points: Sequence[RocPoint]) -> list[tuple[tuple[float, float],
 
 
 def _roc_figure(curves: Mapping[str, Sequence[RocPoint]]) -> Figure:
-    figure, ax = plt.subplots(figsize=(6.5, 6.0), dpi=_DPI)
+    figure, ax = plt.subplots(figsize=(6.5, 6.0), dpi=DPI)
     ax.plot([0, 1], [0, 1], ":", color="0.6", lw=0.8, label="chance")
     for k, (name, points) in enumerate(curves.items()):
         color, marker = _style(k)
@@ -129,7 +128,7 @@ def _nan(value: float | None) -> float:
 def _latency_figure(detectors: Sequence[str], runs: Sequence[CollisionRow]) -> Figure:
     width, height = max(7.0, 1.5 + 0.55 * len(runs)), 5.5
     figure, (flags, ax) = plt.subplots(
-        2, 1, sharex=True, figsize=(width, height), dpi=_DPI, height_ratios=(1, 5)
+        2, 1, sharex=True, figsize=(width, height), dpi=DPI, height_ratios=(1, 5)
     )
     step = 0.8 / max(len(detectors), 1)
     for k, name in enumerate(detectors):
@@ -180,7 +179,7 @@ def _forces_figure(runs: Sequence[CollisionRow], outcomes: Sequence[GuardedOutco
     ]
     labels = [_forces_label(n, blind.get(n)) for n in names]
     width, height = max(7.0, 1.5 + 0.55 * len(names)), 5.0
-    figure, ax = plt.subplots(figsize=(width, height), dpi=_DPI)
+    figure, ax = plt.subplots(figsize=(width, height), dpi=DPI)
     x = np.arange(len(names))
     ax.vlines(x, before, after, color="0.75", lw=1.0)
     ax.plot(x, before, "o", color="0.45", ms=6, ls="none", label="blind run (no reaction)")
@@ -235,7 +234,7 @@ def _summary_figure(detectors: Mapping[str, DetectorSummary]) -> Figure:
     names = list(detectors)
     rows = list(detectors.values())
     width, height = 10.0, max(3.0, 1.2 + 0.45 * len(names))
-    figure, (rates, latency) = plt.subplots(1, 2, sharey=True, figsize=(width, height), dpi=_DPI)
+    figure, (rates, latency) = plt.subplots(1, 2, sharey=True, figsize=(width, height), dpi=DPI)
     detected, false = [d.detection_rate for d in rows], [d.false_positive_rate for d in rows]
     detected_ci = [d.detection_rate_ci for d in rows]
     false_ci = [d.false_positive_rate_ci for d in rows]

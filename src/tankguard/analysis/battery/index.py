@@ -79,6 +79,11 @@ class BodyPart:
         )
 
     @property
+    def stiffness(self) -> float:
+        """[N/m] ISO/TS 15066's contact stiffness of the region: the body's spring."""
+        return region_model(self.region).stiffness
+
+    @property
     def force_limit_n(self) -> float:
         """[N] ISO/TS 15066's transient force limit of the region (quasi-static if clamped)."""
         return region_model(self.region).force_limit(constrained=self.constrained)

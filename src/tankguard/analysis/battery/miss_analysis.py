@@ -28,14 +28,13 @@ from tankguard.analysis.battery.detector_study import RunSignals
 from tankguard.analysis.battery.detector_table import (
     DETECTION_WINDOW_NS,
     TANK_FLOOR_J,
+    TANK_ROW,
     CollisionResult,
     collision_result,
-    detector_rows,
-    tune,
 )
 from tankguard.analysis.battery.index import BodyPart
-from tankguard.protocol.body_regions import region_model
 from tankguard.protocol.json_record import JsonRecord
+from tankguard.protocol.robot import CONTROL_PERIOD_NS
 
 __all__ = [
     "LATE_MS",
@@ -51,6 +50,10 @@ LATE_MS: Final = 50.0
 STILL_MM_S: Final = 5.0
 STILL_WINDOW_NS: Final = 20_000_000
 _INVISIBLE: Final = frozenset({"still arm", "below the floor"})
+
+
+def _late_or_missed(latency_ms: float | None) -> bool:
+    return latency_ms is None or latency_ms > LATE_MS
 
 
 @dataclass(frozen=True)
@@ -73,7 +76,7 @@ class MissCause(JsonRecord):
     @property
     def flagged(self) -> bool:
         """Missed (an early alarm included) or late."""
-        return self.latency_ms is None or self.latency_ms > LATE_MS
+        return _late_or_missed(self.latency_ms)
 
     @property
     def invisible(self) -> bool:
@@ -123,26 +126,26 @@ def miss_cause(run: RunSignals, part: BodyPart, result: CollisionResult) -> Miss
     ticks = (run.time_ns >= onset) & (run.time_ns < end)
     excess = float(run.signals["tank"][ticks].max()) if ticks.any() else -np.inf
     speed = _speed_mm_s(run, onset)
-    latency_ms = result.latency_ms
     causes: list[str] = []
-    if latency_ms is None or latency_ms > LATE_MS:
+    if _late_or_missed(result.latency_ms):
         if speed < STILL_MM_S:
             causes.append("still arm")
         if energy < TANK_FLOOR_J:
             causes.append("below the floor")
-    period_ms = 1.0 if body.time_ns.size < 2 else float(np.median(np.diff(body.time_ns))) * 1e-6
     return MissCause(
         name=part.name,
         region=part.region,
         phase=part.phase,
         constrained=part.constrained,
-        latency_ms=latency_ms,
+        latency_ms=result.latency_ms,
         early_alarm=result.early,
         energy_mj=round(1e3 * energy, 3),
         tcp_speed_mm_s=round(speed, 1),
         tank_excess_mj=round(1e3 * excess, 3),
-        contact_ms=round(float((body.contact_force[window] > 0.0).sum()) * period_ms, 1),
-        peak_force_n=body.peaks(region_model(part.region).stiffness, onset, end).body_force_n,
+        contact_ms=round(
+            float((body.contact_force[window] > 0.0).sum()) * CONTROL_PERIOD_NS * 1e-6, 1
+        ),
+        peak_force_n=body.peaks(part.stiffness, onset, end).body_force_n,
         causes=tuple(causes),
     )
 
@@ -150,9 +153,8 @@ def miss_cause(run: RunSignals, part: BodyPart, result: CollisionResult) -> Miss
 def miss_analysis(runs: BatteryRuns) -> MissAnalysis:
     """The analysis of a battery's blind collision runs, the tanks at their calibrated bounds
     (the comparison's "tank" row)."""
-    (tank,) = (row for row in detector_rows(tune(runs.training)) if row.name == "tank")
     rows = tuple(
-        miss_cause(run, part, collision_result(run, tank))
+        miss_cause(run, part, collision_result(run, TANK_ROW))
         for run, part in runs.blind
         if run.onset_ns is not None
     )

@@ -20,11 +20,10 @@ from tankguard.analysis.battery.miss_analysis import (
     MissAnalysis,
     MissCause,
 )
-from tankguard.analysis.run_figures import save
+from tankguard.analysis.run_figures import DPI, save
 
 __all__ = ["write_miss_figure"]
 
-_DPI: Final = 90  # as the run figures'
 _FLOOR_MJ: Final = 0.01
 """Where a touch that moved (almost) nothing is drawn on the log axis [mJ]."""
 _STILL_FLOOR: Final = 0.1
@@ -51,7 +50,7 @@ def write_miss_figure(analysis: MissAnalysis, path: Path) -> Path | None:
         "missed": ([r for r in analysis.rows if r.latency_ms is None], "X"),
     }
     colors = ("0.6", "tab:orange", "tab:red")
-    figure, ax = plt.subplots(figsize=(7.0, 5.0), dpi=_DPI)
+    figure, ax = plt.subplots(figsize=(7.0, 5.0), dpi=DPI)
     for (label, (rows, marker)), color in zip(groups.items(), colors, strict=True):
         if rows:
             energy, speed = _points(rows)
