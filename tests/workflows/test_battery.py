@@ -13,6 +13,7 @@ import pytest
 from tankguard.analysis.battery.comparison import compare, sweep_dir
 from tankguard.analysis.battery.detector_study import first_alarm, read_signals
 from tankguard.analysis.battery.detector_table import TANK_FLOOR_J
+from tankguard.analysis.battery.harder_runs import HARDER_BY_FRACTION, HARDER_BY_N
 from tankguard.analysis.battery.index import BUDGET_FILE, INDEX_FILE, BatteryDirError, read_index
 from tankguard.analysis.battery.probe import ProbeRamp, force_to_move
 from tankguard.analysis.battery.results import BatteryReport
@@ -161,6 +162,11 @@ def test_the_misses_command_explains_the_tanks_on_the_battery(
     assert row["energy_mj"] > 0.0
     assert 0.0 < row["peak_force_n"] <= collision.peak_force_n
     assert (runs / "figures" / "misses.png").stat().st_size > 1000
+    # The guarded run is listed as harder exactly when the comparison's peaks say so.
+    (outcome,) = report.comparison.guarded_outcomes
+    blind = collision.peak_force_n
+    harder = outcome.peak_force_n > blind + max(HARDER_BY_N, HARDER_BY_FRACTION * blind)
+    assert [h["name"] for h in printed["harder"]] == ([collision.name] if harder else [])
 
 
 def test_a_probe_that_never_moves_the_arm_gives_none(

@@ -6,11 +6,13 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
+from collections import Counter
 
 from rich.console import Console
 from rich.table import Table
 
 from tankguard.analysis.battery.comparison import load_battery_runs, report_battery, sweep_dir
+from tankguard.analysis.battery.harder_runs import HarderRun, harder_runs
 from tankguard.analysis.battery.index import FIGURES_DIR
 from tankguard.analysis.battery.miss_analysis import LATE_MS, MissAnalysis, miss_analysis
 from tankguard.analysis.battery.miss_figure import write_miss_figure
@@ -131,13 +133,45 @@ def _print_misses(analysis: MissAnalysis) -> None:
     )
 
 
+def _print_harder(harder: tuple[HarderRun, ...], guarded: int) -> None:
+    view = Table(
+        title="guarded runs that pressed harder than their blind run",
+        caption="force: the body's peak (K x) before the probe; ms: after the contact's onset; "
+        "when: the reaction's mode at the guarded peak",
+    )
+    columns = ("collision", "part", "blind N", "guarded N", "peak ms", "detected ms")
+    for column in (*columns, "compliant ms", "when"):
+        view.add_column(column)
+    for row in harder:
+        view.add_row(
+            row.name,
+            "clamped" if row.constrained else "free",
+            f"{row.blind_force_n:.1f}",
+            f"{row.guarded_force_n:.1f}",
+            f"{row.peak_ms:.0f}",
+            _number(row.detected_ms),
+            _number(row.compliant_ms),
+            row.when,
+        )
+    Console().print(view)
+    counts = Counter(row.when for row in harder)
+    print(
+        f"{len(harder)} of {guarded} guarded runs with contact pressed harder than blind: "
+        + (", ".join(f"{n} {when}" for when, n in counts.most_common()) or "none")
+    )
+
+
 def misses(args: argparse.Namespace) -> int:
-    analysis = miss_analysis(load_battery_runs(args.dir))
+    runs = load_battery_runs(args.dir)
+    analysis = miss_analysis(runs)
+    harder = harder_runs(runs)
     figure = write_miss_figure(analysis, args.dir / FIGURES_DIR / "misses.png")
     if args.json:
-        print(json.dumps(analysis.to_json(), indent=1))
+        record = {**analysis.to_json(), "harder": [row.to_json() for row in harder]}
+        print(json.dumps(record, indent=1))
         return 0
     _print_misses(analysis)
+    _print_harder(harder, sum(run.onset_ns is not None for run, _, _ in runs.guarded))
     if figure is not None:
         print(f"figure: {figure}")
     return 0

@@ -355,7 +355,9 @@ def _add_experiment_parsers(sub: argparse._SubParsersAction[_ExactParser]) -> No
     p.add_argument("dir", type=Path)
     p.set_defaults(run=_LazyCommand("tankguard.cli.battery:sweep"))
     p = sub.add_parser(
-        "misses", help="the tanks' misses and late detections on a battery directory, and why"
+        "misses",
+        help="the tanks' misses and late detections on a battery directory, and why; the "
+        "guarded runs that pressed harder than blind, and when",
     )
     p.add_argument("dir", type=Path)
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")

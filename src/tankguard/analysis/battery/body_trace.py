@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from tankguard.protocol.robot import Vector
+from tankguard.protocol.robot import CONTROL_PERIOD_NS, Vector
 
 __all__ = ["BodyPeaks", "BodyTrace"]
 
@@ -26,10 +26,11 @@ __all__ = ["BodyPeaks", "BodyTrace"]
 @dataclass(frozen=True)
 class BodyPeaks:
     """[N] the largest forces within a window (0 without contact there), to 0.01 N: the body's
-    (K x) and the contact's on the pad."""
+    (K x) and the contact's on the pad; body_force_ns, the tick of the body's (None: none)."""
 
     body_force_n: float
     contact_force_n: float
+    body_force_ns: int | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -56,11 +57,23 @@ class BodyTrace:
         inside = (self.time_ns >= start_ns) & (self.time_ns < end_ns)
         if not inside.any():
             return BodyPeaks(0.0, 0.0)
-        pressed = max(float(self.compression[inside].max()), 0.0)
+        deepest = int(np.argmax(self.compression[inside]))
+        pressed = max(float(self.compression[inside][deepest]), 0.0)
         return BodyPeaks(
             body_force_n=round(stiffness * pressed, 2),
             contact_force_n=round(float(self.contact_force[inside].max()), 2),
+            body_force_ns=int(self.time_ns[inside][deepest]) if pressed > 0.0 else None,
         )
+
+    def untouched_ns(self, start_ns: float, end_ns: float) -> int:
+        """[ns] the longest stretch of ticks in [start_ns, end_ns) without contact on the pad,
+        a control period a tick."""
+        inside = (self.time_ns >= start_ns) & (self.time_ns < end_ns)
+        free = np.concatenate(([False], self.contact_force[inside] <= 0.0, [False]))
+        edges = np.flatnonzero(np.diff(free.astype(np.int8)))
+        if not edges.size:
+            return 0
+        return int((edges[1::2] - edges[::2]).max()) * CONTROL_PERIOD_NS
 
     def energy_until(self, end_ns: float) -> float:
         """[J] the energy transferred by end_ns (0 before the first tick)."""

@@ -50,12 +50,13 @@ __all__ = [
     "compare",
     "live_alarms",
     "load_battery_runs",
+    "probe_start_ns",
     "report_battery",
     "sweep_dir",
 ]
 
 
-def _probe_start_ns(run: RunSignals, probe: ProbeRamp | None) -> float:
+def probe_start_ns(run: RunSignals, probe: ProbeRamp | None) -> float:
     """[ns] when the probe's push begins on the run's clock (inf without a probe)."""
     if probe is None or not run.time_ns.size:
         return math.inf
@@ -68,7 +69,7 @@ def collision_outcome(run: RunSignals, part: BodyPart, probe: ProbeRamp | None) 
     The collision's forces are those before the probe begins: the probe's push, by design,
     drives the compliant arm, back into the part too, and its contact is reported apart."""
     stiffness = part.stiffness
-    probe_at = _probe_start_ns(run, probe)
+    probe_at = probe_start_ns(run, probe)
     collision = run.body.peaks(stiffness, end_ns=probe_at)
     energy = None
     if run.body.time_ns.size:
