@@ -101,7 +101,11 @@ def test_without_runs_the_rates_and_their_intervals_are_none() -> None:
 
 
 def test_the_builtin_detector_is_judged_at_both_fixed_settings() -> None:
-    tuned = {"builtin": np.ones(NUM_JOINTS + 6), "observer": np.ones(NUM_JOINTS)}
+    tuned = {
+        "builtin": np.ones(NUM_JOINTS + 6),
+        "observer": np.ones(NUM_JOINTS),
+        "still_observer": np.ones(NUM_JOINTS),
+    }
     rows = {row.name: row for row in detector_rows(tuned)}
     assert list(rows) == [
         "tank",
@@ -109,6 +113,7 @@ def test_the_builtin_detector_is_judged_at_both_fixed_settings() -> None:
         "builtin_libfranka_examples",
         "builtin_tuned",
         "observer_tuned",
+        "tank_or_still_force",
     ]
     libfranka = rows["builtin_libfranka_examples"]
     assert libfranka.source == "builtin"

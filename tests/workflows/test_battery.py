@@ -135,6 +135,7 @@ def test_the_tanks_detect_the_clamped_chest_and_the_arm_then_yields(
         "builtin_libfranka_examples",
         "builtin_tuned",
         "observer_tuned",
+        "tank_or_still_force",
     }
     for row in rows.values():
         assert row.nominal_runs == 1
@@ -267,7 +268,7 @@ def test_the_battery_runs_on_a_dask_cluster_with_the_same_table(
     kept = {e.kind for e in read_index(runs).runs if e.mcap is not None}
     assert "training" in kept
     nominal = next(r for r in read_index(runs).runs if r.kind == "nominal")
-    set_on_training = ("tank", "builtin_tuned", "observer_tuned")
+    set_on_training = ("tank", "builtin_tuned", "observer_tuned", "tank_or_still_force")
     any_false_alarm = any(on_cluster.detectors[name].false_alarms for name in set_on_training)
     assert (nominal.mcap is not None) == any_false_alarm
     assert on_cluster.detectors == in_process.detectors

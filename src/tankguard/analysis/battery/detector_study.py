@@ -9,12 +9,14 @@ body part, the energy transferred.
 Detector names: "tank" (the controller's tanks against their bounds), "tank_deviation" (the
 tanks' distance from the middle of their bounds in half-widths: bounds of other widths),
 "builtin" (the FCI's estimate; franka_ros's thresholds or tuned ones), "observer" (the momentum
-observer).
+observer). Derived from those, not recorded: "still_observer", the observer's change since the
+arm settled still (analysis.battery.still_arm), 0 while it moves.
 """
 
 from __future__ import annotations
 
 import os
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Final
 
@@ -22,6 +24,7 @@ import numpy as np
 import numpy.typing as npt
 
 from tankguard.analysis.battery.body_trace import BodyTrace
+from tankguard.analysis.battery.still_arm import settled_change
 from tankguard.analysis.errors import AnalysisError
 from tankguard.control.detection import (
     ExternalTorqueSignal,
@@ -43,12 +46,17 @@ from tankguard.protocol.robot import Vector
 from tankguard.recording import read_messages
 
 __all__ = [
+    "DERIVED_SOURCES",
     "DETECTOR_NAMES",
     "IncompleteRunError",
     "RunSignals",
     "alarm_episodes",
+    "episodes",
     "first_alarm",
+    "first_tick",
+    "over_threshold",
     "read_signals",
+    "signal_of",
     "signal_sources",
 ]
 
@@ -156,21 +164,47 @@ def read_signals(path: str | os.PathLike[str], model: RobotModel) -> RunSignals:
     )
 
 
-def _over(run: RunSignals, name: str, thresholds: Vector) -> npt.NDArray[np.bool_]:
-    """Per tick, whether a signal of detector name exceeds its threshold."""
-    return np.asarray((run.signals[name] > thresholds).any(axis=1), dtype=np.bool_)
+def _still_observer(run: RunSignals) -> Vector:
+    return settled_change(run.time_ns, run.tcp_position, run.signals["observer"])
 
 
-def first_alarm(run: RunSignals, name: str, thresholds: Vector, after_ns: int = 0) -> int | None:
-    """[ns] the first tick at or after after_ns where a signal of detector name exceeds its
-    threshold (thresholds: one per channel, or a scalar), None if none."""
-    hits = np.flatnonzero(_over(run, name, thresholds) & (run.time_ns >= after_ns))
+DERIVED_SOURCES: Final[Mapping[str, Callable[[RunSignals], Vector]]] = {
+    "still_observer": _still_observer,
+}
+"""The sources computed from a run's recorded ones, by name."""
+
+
+def signal_of(run: RunSignals, name: str) -> Vector:
+    """The run's signals (ticks x channels) of a recorded or a derived source."""
+    derived = DERIVED_SOURCES.get(name)
+    return run.signals[name] if derived is None else derived(run)
+
+
+def over_threshold(run: RunSignals, name: str, thresholds: Vector) -> npt.NDArray[np.bool_]:
+    """Per tick, whether a signal of source name exceeds its threshold (thresholds: one per
+    channel, or a scalar)."""
+    return np.asarray((signal_of(run, name) > thresholds).any(axis=1), dtype=np.bool_)
+
+
+def first_tick(run: RunSignals, over: npt.NDArray[np.bool_], after_ns: int = 0) -> int | None:
+    """[ns] the first tick at or after after_ns where over (per tick) holds, None if none."""
+    hits = np.flatnonzero(over & (run.time_ns >= after_ns))
     return int(run.time_ns[hits[0]]) if hits.size else None
 
 
-def alarm_episodes(run: RunSignals, name: str, thresholds: Vector) -> int:
-    """How many alarms the detector raises in the run: its episodes, each a stretch of ticks
-    over a threshold (an operator would acknowledge each one), as the survey literature counts
-    false alarms; a stretch that never falls back below is one alarm however long it lasts."""
-    over = _over(run, name, thresholds)
+def episodes(over: npt.NDArray[np.bool_]) -> int:
+    """How many alarms a per-tick alarm raises: its episodes, each a stretch of ticks over a
+    threshold (an operator would acknowledge each one), as the survey literature counts false
+    alarms; a stretch that never falls back below is one alarm however long it lasts."""
     return int(over[:1].sum() + (over[1:] & ~over[:-1]).sum())
+
+
+def first_alarm(run: RunSignals, name: str, thresholds: Vector, after_ns: int = 0) -> int | None:
+    """[ns] the first tick at or after after_ns where a signal of source name exceeds its
+    threshold, None if none."""
+    return first_tick(run, over_threshold(run, name, thresholds), after_ns)
+
+
+def alarm_episodes(run: RunSignals, name: str, thresholds: Vector) -> int:
+    """How many alarms source name at thresholds raises in the run (episodes)."""
+    return episodes(over_threshold(run, name, thresholds))

@@ -9,7 +9,11 @@ The rows (each a detector at one set of thresholds, all set from the same nomina
 - builtin_franka_ros, builtin_libfranka_examples: the FCI estimate at a fixed setting
   (BUILTIN_SETTINGS), the thresholds a Panda ships with in franka_ros and in libfranka's examples;
 - builtin_tuned, observer_tuned: per channel, TUNING_MARGIN x the largest signal in the training
-  runs, the lowest thresholds with no false positive there.
+  runs, the lowest thresholds with no false positive there;
+- tank_or_still_force: the tanks, or'ed with a force check where they are blind, on a still arm
+  (the observer's change since the arm settled, analysis.battery.still_arm), tuned by the same
+  rule on the training runs. A fourth detector beside the tanks, never in their place: only the
+  tanks react live.
 
 A collision run is detected when the first alarm of the run comes at or after the true contact
 onset and within DETECTION_WINDOW_NS (a run without contact counts for no detector); latency is
@@ -33,8 +37,15 @@ from dataclasses import dataclass
 from typing import Final
 
 import numpy as np
+import numpy.typing as npt
 
-from tankguard.analysis.battery.detector_study import RunSignals, alarm_episodes, first_alarm
+from tankguard.analysis.battery.detector_study import (
+    RunSignals,
+    episodes,
+    first_tick,
+    over_threshold,
+    signal_of,
+)
 from tankguard.analysis.battery.statistics import wilson_interval
 from tankguard.control.detection import FRANKA_ROS_THRESHOLDS, LIBFRANKA_EXAMPLES_THRESHOLDS
 from tankguard.protocol.json_record import JsonRecord
@@ -69,7 +80,7 @@ TANK_FLOOR_J: Final = 0.001
 random walk that 1e-3 rad/s of velocity noise on ~1 N m of torque gives a tank over the 30 s
 task (0.17 mJ)."""
 DETECTION_WINDOW_NS: Final = 2_000_000_000
-TUNED_SOURCES: Final = ("builtin", "observer")
+TUNED_SOURCES: Final = ("builtin", "observer", "still_observer")
 BUILTIN_SETTINGS: Final[Mapping[str, Vector]] = {
     "builtin_franka_ros": FRANKA_ROS_THRESHOLDS,
     "builtin_libfranka_examples": LIBFRANKA_EXAMPLES_THRESHOLDS,
@@ -79,11 +90,18 @@ BUILTIN_SETTINGS: Final[Mapping[str, Vector]] = {
 
 @dataclass(frozen=True)
 class DetectorRow:
-    """One detector at one set of thresholds, and the signals it reads."""
+    """One detector at one set of thresholds, and the signals it reads; or'ed: another row
+    whose alarms are this row's too (a fused detector)."""
 
     name: str
     source: str
     thresholds: Vector
+    ored: DetectorRow | None = None
+
+    def alarms(self, run: RunSignals) -> npt.NDArray[np.bool_]:
+        """Per tick, whether the detector alarms."""
+        over = over_threshold(run, self.source, self.thresholds)
+        return over if self.ored is None else over | self.ored.alarms(run)
 
 
 TANK_ROW: Final = DetectorRow("tank", "tank", np.zeros(NUM_JOINTS))
@@ -92,7 +110,7 @@ TANK_ROW: Final = DetectorRow("tank", "tank", np.zeros(NUM_JOINTS))
 
 def tuned_thresholds(training: Sequence[RunSignals], source: str) -> Vector:
     """Per channel, TUNING_MARGIN x the largest training signal."""
-    peak: Vector = np.max([run.signals[source].max(axis=0) for run in training], axis=0)
+    peak: Vector = np.max([signal_of(run, source).max(axis=0) for run in training], axis=0)
     tuned: Vector = peak * TUNING_MARGIN
     return tuned
 
@@ -104,11 +122,13 @@ def tune(training: Sequence[RunSignals]) -> dict[str, Vector]:
 
 def detector_rows(tuned: Mapping[str, Vector]) -> list[DetectorRow]:
     """The table's rows at tune's thresholds (the tanks: tuned through their bounds)."""
+    still = np.asarray(tuned["still_observer"])
     return [
         TANK_ROW,
         *(DetectorRow(name, "builtin", at) for name, at in BUILTIN_SETTINGS.items()),
         DetectorRow("builtin_tuned", "builtin", np.asarray(tuned["builtin"])),
         DetectorRow("observer_tuned", "observer", np.asarray(tuned["observer"])),
+        DetectorRow("tank_or_still_force", "still_observer", still, ored=TANK_ROW),
     ]
 
 
@@ -125,7 +145,7 @@ def collision_result(run: RunSignals, row: DetectorRow) -> CollisionResult:
     """The detector's result on a collision run (no contact at all: missed)."""
     if run.onset_ns is None:
         return CollisionResult(None, early=False)
-    alarm = first_alarm(run, row.source, row.thresholds)
+    alarm = first_tick(run, row.alarms(run))
     if alarm is None or alarm - run.onset_ns > DETECTION_WINDOW_NS:
         return CollisionResult(None, early=False)
     if alarm < run.onset_ns:
@@ -137,7 +157,7 @@ def tells_something(run: RunSignals, collision: bool, rows: Sequence[DetectorRow
     """Whether a run's full recording is worth keeping: a nominal run a row alarms on, a
     collision run without contact, or one a row misses or alarms on early."""
     if not collision:
-        return any(alarm_episodes(run, row.source, row.thresholds) for row in rows)
+        return any(episodes(row.alarms(run)) for row in rows)
     return run.onset_ns is None or any(
         collision_result(run, row).latency_ms is None for row in rows
     )
@@ -238,7 +258,7 @@ def _summary(
         latencies_ms=[r.latency_ms for r in results if r.latency_ms is not None],
         collisions=len(touched),
         early_alarms=sum(r.early for r in results),
-        false_alarms_by_run=[alarm_episodes(run, row.source, row.thresholds) for run in judged],
+        false_alarms_by_run=[episodes(row.alarms(run)) for run in judged],
         nominal_hours=sum(run.duration_s for run in judged) / 3600.0,
     )
 

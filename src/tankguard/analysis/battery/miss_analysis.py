@@ -4,7 +4,7 @@ For every collision run with contact, over the detection window after the onset 
 detection counts in, detector_table.DETECTION_WINDOW_NS, to the run's end at most):
 
 - energy_mj: the energy transferred to the body part (the work on its spring and damper);
-- tcp_speed_mm_s: the TCP's measured speed over the STILL_WINDOW_NS before the onset;
+- tcp_speed_mm_s: the TCP's measured speed over the still_arm.STILL_WINDOW_NS before the onset;
 - tank_excess_mj: how far the nearest tank came past its bounds (negative: how far inside it
   stayed), the tanks' own reading of the collision;
 - contact_ms: how long the pad was touched; peak_force_n: the body's peak force (K x).
@@ -33,13 +33,12 @@ from tankguard.analysis.battery.detector_table import (
     collision_result,
 )
 from tankguard.analysis.battery.index import BodyPart
+from tankguard.analysis.battery.still_arm import STILL_MM_S, tcp_speeds_mm_s
 from tankguard.protocol.json_record import JsonRecord
 from tankguard.protocol.robot import CONTROL_PERIOD_NS
 
 __all__ = [
     "LATE_MS",
-    "STILL_MM_S",
-    "STILL_WINDOW_NS",
     "MissAnalysis",
     "MissCause",
     "miss_analysis",
@@ -47,8 +46,6 @@ __all__ = [
 ]
 
 LATE_MS: Final = 50.0
-STILL_MM_S: Final = 5.0
-STILL_WINDOW_NS: Final = 20_000_000
 _INVISIBLE: Final = frozenset({"still arm", "below the floor"})
 
 
@@ -104,14 +101,9 @@ class MissAnalysis(JsonRecord):
 
 
 def _speed_mm_s(run: RunSignals, at_ns: int) -> float:
-    """[mm/s] the TCP's mean speed over the STILL_WINDOW_NS before at_ns."""
-    end = int(np.searchsorted(run.time_ns, at_ns))
-    start = int(np.searchsorted(run.time_ns, at_ns - STILL_WINDOW_NS))
-    end = min(end, run.time_ns.size - 1)
-    if end <= start:
-        return 0.0
-    moved = float(np.linalg.norm(run.tcp_position[end] - run.tcp_position[start]))
-    return 1e3 * moved / (float(run.time_ns[end] - run.time_ns[start]) * 1e-9)
+    """[mm/s] the TCP's mean speed over the STILL_WINDOW_NS before at_ns (its tick's)."""
+    at = min(int(np.searchsorted(run.time_ns, at_ns)), run.time_ns.size - 1)
+    return float(tcp_speeds_mm_s(run.time_ns, run.tcp_position)[at])
 
 
 def miss_cause(run: RunSignals, part: BodyPart, result: CollisionResult) -> MissCause:

@@ -14,12 +14,8 @@ mpl.use("Agg")  # no display: files only; before pyplot is imported
 import matplotlib.pyplot as plt
 
 from tankguard.analysis.battery.detector_table import TANK_FLOOR_J
-from tankguard.analysis.battery.miss_analysis import (
-    LATE_MS,
-    STILL_MM_S,
-    MissAnalysis,
-    MissCause,
-)
+from tankguard.analysis.battery.miss_analysis import LATE_MS, MissAnalysis, MissCause
+from tankguard.analysis.battery.still_arm import STILL_MM_S
 from tankguard.analysis.run_figures import DPI, save
 
 __all__ = ["write_miss_figure"]
