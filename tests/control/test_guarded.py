@@ -113,9 +113,10 @@ def test_leaving_the_calibration_is_detected_drained_then_compliant(
     k = detected.seq
     outside = (tanks[k].energy < tanks[k].lower) | (tanks[k].energy > tanks[k].upper)
     np.testing.assert_array_equal(detected.joints, outside)
-    assert k < compliant.seq <= 12_000  # at rest at the latest
-    assert compliant.kinetic_energy < KINETIC_ENERGY_THRESHOLD_J
-    assert tanks[compliant.seq - 1].kinetic_energy >= KINETIC_ENERGY_THRESHOLD_J
+    # These states move on whatever is commanded, as an arm a body part pushes does: the drain
+    # gives way (reaction.PushWatch) before the arm comes to rest, with energy left in it.
+    assert k < compliant.seq < 12_000
+    assert compliant.kinetic_energy > KINETIC_ENERGY_THRESHOLD_J
     states = list(_states(plan, push_from=10_000, rest_from=12_000))
     # The peg is held from the grasp on: its gravity, which the robot does not add, is kept up.
     payload = PayloadGravity(task, model, round(task.controller.baseline.payload_ramp * 1e9))
@@ -125,7 +126,8 @@ def test_leaving_the_calibration_is_detected_drained_then_compliant(
         np.testing.assert_allclose(commands[i], hold - task.controller.b_drain * states[i].dq)
     assert np.abs(payload.torque(states[k].time - start, states[k].q)).max() > 0.01
     for i in range(compliant.seq, len(commands)):
-        np.testing.assert_allclose(commands[i], payload.torque(states[i].time - start, states[i].q))
+        hold = payload.torque(states[i].time - start, states[i].q)
+        np.testing.assert_allclose(commands[i], hold - task.controller.b_tf * states[i].dq)
     # Decoupled: the tanks hold what they had, nothing is injected or drawn.
     frozen = np.array([t.energy for t in tanks[k:]])
     np.testing.assert_array_equal(frozen, np.tile(frozen[0], (len(frozen), 1)))

@@ -18,9 +18,8 @@ from tankguard.analysis.task_verdict import task_verdict
 from tankguard.cli.parser import main as tankguard_main
 from tankguard.control.cartesian_impedance import BaselineController
 from tankguard.control.energy_budget import BudgetMismatchError, CalibrationError, EnergyBudget
-from tankguard.control.guarded import KINETIC_ENERGY_THRESHOLD_J, GuardedController
+from tankguard.control.guarded import GuardedController
 from tankguard.control.plan import Plan, load_plan, save_plan
-from tankguard.control.reaction import GuardMode
 from tankguard.control.robot_model import RobotModel
 from tankguard.control.task_loader import default_task
 from tankguard.control.task_schema import Task
@@ -120,20 +119,15 @@ def test_a_collision_is_detected_drained_then_compliant_and_a_small_push_moves_t
     report = task_verdict(output)
     assert not report.builtin_collision
     assert not report.reflex
-    # Draining: the kinetic energy falls (every 10 ms) until it is below the threshold.
-    draining = trace.mode == GuardMode.DRAINING
-    kinetic = trace.kinetic_energy[draining][::10]
-    assert np.all(np.diff(kinetic) < 0.0)
-    assert trace.kinetic_energy[trace.mode == GuardMode.COMPLIANT][0] < KINETIC_ENERGY_THRESHOLD_J
     commands, states = _commands_and_states(output)
     for seq in range(compliant.seq, max(commands) + 1):
-        np.testing.assert_array_equal(commands[seq].tau_d, 0.0)
+        np.testing.assert_allclose(commands[seq].tau_d, -task.controller.b_tf * states[seq].dq)
     for seq in range(detected.seq, compliant.seq):
         np.testing.assert_allclose(commands[seq].tau_d, -task.controller.b_drain * states[seq].dq)
-    # Compliant, the arm goes where a 5 N push for 0.2 s sends it.
+    # Compliant, the arm goes where a 5 N push for 0.2 s sends it, against the task-free damping.
     before = model.t_world_tcp(states[4990].q)[:3, 3]
     after = model.t_world_tcp(states[5990].q)[:3, 3]
-    assert after[1] - before[1] > 0.05
+    assert after[1] - before[1] > 0.01
 
 
 def test_calibration_refuses_a_stopped_run_and_a_run_without_tanks(
@@ -170,3 +164,36 @@ def test_a_guarded_run_refuses_the_budget_of_another_plan_on_the_command_line(
     assert "not this plan" in capsys.readouterr().err
     with pytest.raises(BudgetMismatchError, match="calibrated for plan"):
         GuardedController(other, task, budget, RobotModel())
+
+
+def test_a_compliant_arm_with_nobody_near_stays_where_it_let_go(
+    setup: tuple[Task, Plan, EnergyBudget, Path],
+) -> None:
+    """Gravity compensation alone is not still when the robot's model of its links is off (the
+    panda profile): made compliant halfway through the lift, holding the peg, with nobody near,
+    the arm fell 0.38 m in 2 s and dropped the peg. The task-free damping holds it."""
+    task, plan, budget, tmp = setup
+    start = 0.0
+    for phase in task.phases:
+        if phase.name == "lift":
+            break
+        start += phase.duration
+    react_at = start + 0.5 * phase.duration
+    # Bounds closed from react_at on: the tanks are out at once, as after a collision.
+    closed = budget.index(round(react_at * 1e9))
+    lower, upper = budget.lower.copy(), budget.upper.copy()
+    lower[closed:] = budget.initial_energy - 1e-9
+    upper[closed:] = budget.initial_energy + 1e-9
+    forced = dataclasses.replace(budget, lower=lower, upper=upper)
+    model = RobotModel()
+    output = tmp / "compliant.mcap"
+    law = GuardedController(plan, task, forced, model)
+    config = SimConfig(seed=3, world=task.environment)
+    run_in_process(law, config, output, ticks=round((react_at + 2.2) * 1000))
+    trace = read_guard_trace(output)
+    compliant = next(e for e in trace.events if e.kind == SafetyEventKind.COMPLIANT)
+    _, states = _commands_and_states(output)
+    let_go = model.t_world_tcp(states[compliant.seq].q)[:3, 3]
+    after = model.t_world_tcp(states[compliant.seq + 2000].q)[:3, 3]
+    assert np.linalg.norm(after - let_go) < 0.05
+    assert max(np.abs(states[s].dq).max() for s in range(compliant.seq, compliant.seq + 2000)) < 0.1

@@ -22,7 +22,7 @@ from tankguard.control.energy_tank import EnergyTanks
 from tankguard.control.errors import ControlError
 from tankguard.control.payload import PayloadGravity
 from tankguard.control.plan import Plan
-from tankguard.control.reaction import GuardMode, next_mode, reaction_torque
+from tankguard.control.reaction import GuardMode, PushWatch, next_mode, reaction_torque
 from tankguard.control.robot_model import RobotModel
 from tankguard.control.task_based import TaskBasedController
 from tankguard.control.task_schema import GripperAction, Task
@@ -71,10 +71,13 @@ class GuardedController:
             )
         self._budget = budget
         self._model = model
-        self._b_drain = task.controller.b_drain
+        self._damping = (task.controller.b_drain, task.controller.b_tf)
         ramp_ns = round(task.controller.baseline.payload_ramp * 1e9)  # the plan's schedule
         self._payload = PayloadGravity(task, model, ramp_ns)
         self._threshold = kinetic_energy_threshold
+        # The same threshold: the drain may leave the arm this much energy, or take it in. One
+        # watch a run: compliance is latched, so there is one drain at most.
+        self._push = PushWatch(kinetic_energy_threshold)
         energy = budget.initial_energy if budget is not None else task.controller.e_tf
         self._tanks = EnergyTanks(energy)
         self._mode = GuardMode.COUPLED if react else GuardMode.MONITORING
@@ -134,7 +137,11 @@ class GuardedController:
         outside = (energy < lower) | (energy > upper)
         out = bool(outside.any())
         kinetic = self._model.kinetic_energy(state.q, state.dq)
-        mode = next_mode(self._mode, out, kinetic, self._threshold)
+        pushed = False
+        if self._mode is GuardMode.DRAINING:
+            applied = state.tau_j_d - self._payload.torque(elapsed, state.q)
+            pushed = self._push.pushed(kinetic, float(applied @ state.dq) * dt_s)
+        mode = next_mode(self._mode, out, kinetic, self._threshold, pushed)
 
         if not self._started:
             self._started = True
@@ -161,7 +168,7 @@ class GuardedController:
         )
         reacting = mode in (GuardMode.DRAINING, GuardMode.COMPLIANT)
         hold = self._payload.torque(elapsed, state.q) if reacting else self._no_power
-        return reaction_torque(mode, tau_c, state.dq, self._b_drain, hold)
+        return reaction_torque(mode, tau_c, state.dq, self._damping, hold)
 
     def _event(
         self,
