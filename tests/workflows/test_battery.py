@@ -168,6 +168,13 @@ def test_the_misses_command_explains_the_tanks_on_the_battery(
     blind = collision.peak_force_n
     harder = outcome.peak_force_n > blind + max(HARDER_BY_N, HARDER_BY_FRACTION * blind)
     assert [h["name"] for h in printed["harder"]] == ([collision.name] if harder else [])
+    # The same for the fused detector; a detector the comparison has not is refused by name.
+    assert main(["misses", str(runs), "--json", "--detector", "tank_or_still_force"]) == 0
+    fused = json.loads(capsys.readouterr().out)
+    assert fused["detector"] == "tank_or_still_force"
+    assert fused["rows"][0]["latency_ms"] == collision.latency_ms["tank_or_still_force"]
+    assert main(["misses", str(runs), "--detector", "psychic"]) == 1
+    assert "UnknownDetectorError" in capsys.readouterr().err
 
 
 def test_a_probe_that_never_moves_the_arm_gives_none(

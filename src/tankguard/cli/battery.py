@@ -98,7 +98,7 @@ def sweep(args: argparse.Namespace) -> int:
 
 def _print_misses(analysis: MissAnalysis) -> None:
     view = Table(
-        title=f"the tanks' misses and late detections (> {LATE_MS:.0f} ms) on battery "
+        title=f"{analysis.detector}: misses and late detections (> {LATE_MS:.0f} ms) on battery "
         f"{analysis.battery}",
         caption="energy: to the body over the detection window; speed: the TCP's before the "
         "contact; excess: the nearest tank past its bounds (negative: inside); force: K x",
@@ -163,7 +163,7 @@ def _print_harder(harder: tuple[HarderRun, ...], guarded: int) -> None:
 
 def misses(args: argparse.Namespace) -> int:
     runs = load_battery_runs(args.dir)
-    analysis = miss_analysis(runs)
+    analysis = miss_analysis(runs, args.detector)
     harder = harder_runs(runs)
     figure = write_miss_figure(analysis, args.dir / FIGURES_DIR / "misses.png")
     if args.json:

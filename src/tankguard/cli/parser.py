@@ -360,6 +360,11 @@ def _add_experiment_parsers(sub: argparse._SubParsersAction[_ExactParser]) -> No
         "guarded runs that pressed harder than blind, and when",
     )
     p.add_argument("dir", type=Path)
+    p.add_argument(
+        "--detector",
+        default="tank",
+        help="the comparison's detector row to explain (default: tank; e.g. tank_or_still_force)",
+    )
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
     p.set_defaults(run=_LazyCommand("tankguard.cli.battery:misses"))
 

@@ -1,4 +1,5 @@
-"""Why the tanks miss a collision or see it late, read from its blind run (`tankguard misses`).
+"""Why the tanks miss a collision or see it late, read from its blind run (`tankguard misses`);
+the same for another of the comparison's detectors (`--detector`), the tanks' reading beside.
 
 For every collision run with contact, over the detection window after the onset (the window a
 detection counts in, detector_table.DETECTION_WINDOW_NS, to the run's end at most):
@@ -31,9 +32,12 @@ from tankguard.analysis.battery.detector_table import (
     TANK_ROW,
     CollisionResult,
     collision_result,
+    detector_rows,
+    tune,
 )
 from tankguard.analysis.battery.index import BodyPart
 from tankguard.analysis.battery.still_arm import STILL_MM_S, tcp_speeds_mm_s
+from tankguard.analysis.errors import AnalysisError
 from tankguard.protocol.json_record import JsonRecord
 from tankguard.protocol.robot import CONTROL_PERIOD_NS
 
@@ -41,6 +45,7 @@ __all__ = [
     "LATE_MS",
     "MissAnalysis",
     "MissCause",
+    "UnknownDetectorError",
     "miss_analysis",
     "miss_cause",
 ]
@@ -83,10 +88,12 @@ class MissCause(JsonRecord):
 
 @dataclass(frozen=True)
 class MissAnalysis(JsonRecord):
-    """A battery's collisions with contact: the tanks' detections in time, late and missed, the
-    flagged ones no energy detector can see, and every collision's row."""
+    """A battery's collisions with contact: a detector's (the tanks' by default) detections in
+    time, late and missed, the flagged ones no energy detector can see, and every collision's
+    row."""
 
     battery: str
+    detector: str
     collisions: int
     in_time: int
     late: int
@@ -142,11 +149,21 @@ def miss_cause(run: RunSignals, part: BodyPart, result: CollisionResult) -> Miss
     )
 
 
-def miss_analysis(runs: BatteryRuns) -> MissAnalysis:
-    """The analysis of a battery's blind collision runs, the tanks at their calibrated bounds
-    (the comparison's "tank" row)."""
+class UnknownDetectorError(AnalysisError, ValueError):
+    """A detector the comparison has no row of (it names the rows)."""
+
+
+def miss_analysis(runs: BatteryRuns, detector: str = TANK_ROW.name) -> MissAnalysis:
+    """The analysis of a battery's blind collision runs for one of the comparison's detector
+    rows (default: the tanks at their calibrated bounds); UnknownDetectorError without it."""
+    by_name = {row.name: row for row in detector_rows(tune(runs.training))}
+    if detector not in by_name:
+        raise UnknownDetectorError(
+            f"no detector {detector!r}; the comparison's: {', '.join(by_name)}"
+        )
+    row = by_name[detector]
     rows = tuple(
-        miss_cause(run, part, collision_result(run, TANK_ROW))
+        miss_cause(run, part, collision_result(run, row))
         for run, part in runs.blind
         if run.onset_ns is not None
     )
@@ -154,6 +171,7 @@ def miss_analysis(runs: BatteryRuns) -> MissAnalysis:
     missed = sum(r.latency_ms is None for r in flagged)
     return MissAnalysis(
         battery=runs.name,
+        detector=detector,
         collisions=len(rows),
         in_time=len(rows) - len(flagged),
         late=len(flagged) - missed,
