@@ -24,7 +24,12 @@ import numpy as np
 
 from tankguard.analysis.battery.comparison import collision_outcome, collision_row
 from tankguard.analysis.battery.detector_study import read_signals
-from tankguard.analysis.battery.detector_table import detector_rows, per_collision, tune
+from tankguard.analysis.battery.detector_table import (
+    TUNED_SOURCES,
+    detector_rows,
+    per_collision,
+    tune,
+)
 from tankguard.analysis.battery.results import CollisionRow, GuardedOutcome
 from tankguard.control.energy_budget import EnergyBudget, load_budget, plan_content_hash
 from tankguard.control.plan_cache import cache_dir
@@ -33,7 +38,13 @@ from tankguard.protocol.robot import Vector
 from tankguard.workflows.battery import RunContext, run_job, training_budget
 from tankguard.workflows.scenario import Scenario, scenario_from_mapping
 
-__all__ = ["DemoCalibration", "DemoCollision", "demo_calibration", "demo_human_collision"]
+__all__ = [
+    "DemoCalibration",
+    "DemoCollision",
+    "cached_thresholds",
+    "demo_calibration",
+    "demo_human_collision",
+]
 
 _TRAINING: Final = tuple(
     scenario_from_mapping(
@@ -57,11 +68,23 @@ CHEST: Final = scenario_from_mapping(
     "chest_approach",
 )
 _AFTER_ARRIVAL_S: Final = 2.5
-_VERSION: Final = 1  # of what the cache holds: a new rule of calibration makes a new entry
+_VERSION: Final = 2  # of what the cache holds: a new rule of calibration makes a new entry
 # The plants the calibration ran on are part of its key: another profile, another entry.
 _PLANTS: Final = hashlib.sha256(
     json.dumps([json_object(s.mismatch) for s in _TRAINING], sort_keys=True).encode()
 ).hexdigest()[:8]
+
+
+def cached_thresholds(path: Path) -> dict[str, Vector] | None:
+    """The cached tuned thresholds, None (to make them again) unless the file holds every
+    tuned source as numbers: an entry an older tankguard wrote, or a damaged one."""
+    try:
+        tuned = json.loads(path.read_text(encoding="utf-8"))
+        if not isinstance(tuned, dict) or set(tuned) != set(TUNED_SOURCES):
+            return None
+        return {source: np.asarray(tuned[source], dtype=np.float64) for source in TUNED_SOURCES}
+    except (OSError, ValueError, TypeError):
+        return None
 
 
 @dataclass(frozen=True)
@@ -79,12 +102,12 @@ def demo_calibration(context: RunContext, recordings: Path) -> DemoCalibration:
     key = f"{plan_content_hash(context.plan)[:16]}.{_PLANTS}.v{_VERSION}"
     entry = cache_dir() / "calibrations" / key
     budget_path, thresholds_path = entry / "budget.npz", entry / "thresholds.json"
-    if budget_path.is_file() and thresholds_path.is_file():
-        tuned = json.loads(thresholds_path.read_text(encoding="utf-8"))
+    tuned = cached_thresholds(thresholds_path)
+    if budget_path.is_file() and tuned is not None:
         return DemoCalibration(
             budget_path,
             load_budget(budget_path, plan_hash=plan_content_hash(context.plan)),
-            {source: np.array(values) for source, values in tuned.items()},
+            tuned,
             from_cache=True,
         )
     recordings.mkdir(parents=True, exist_ok=True)
