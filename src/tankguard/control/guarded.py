@@ -137,9 +137,12 @@ class GuardedController:
         outside = (energy < lower) | (energy > upper)
         out = bool(outside.any())
         kinetic = self._model.kinetic_energy(state.q, state.dq)
+        # The held payload's gravity, once a tick: the drain's work and the reaction both use it.
+        hold: Vector | None = None
         pushed = False
         if self._mode is GuardMode.DRAINING:
-            applied = state.tau_j_d - self._payload.torque(elapsed, state.q)
+            hold = self._payload.torque(elapsed, state.q)
+            applied = state.tau_j_d - hold
             pushed = self._push.pushed(kinetic, float(applied @ state.dq) * dt_s)
         mode = next_mode(self._mode, out, kinetic, self._threshold, pushed)
 
@@ -166,8 +169,10 @@ class GuardedController:
             drawn_power=flows.drawn,
             kinetic_energy=kinetic,
         )
-        reacting = mode in (GuardMode.DRAINING, GuardMode.COMPLIANT)
-        hold = self._payload.torque(elapsed, state.q) if reacting else self._no_power
+        if mode not in (GuardMode.DRAINING, GuardMode.COMPLIANT):
+            hold = self._no_power
+        elif hold is None:
+            hold = self._payload.torque(elapsed, state.q)
         return reaction_torque(mode, tau_c, state.dq, self._damping, hold)
 
     def _event(

@@ -58,8 +58,8 @@ class HarderRun(JsonRecord):
     when: str
 
 
-def _after(onset_ns: int, at_ns: int | None) -> float | None:
-    return None if at_ns is None else round((at_ns - onset_ns) * 1e-6, 1)
+def _ms_after(onset_ns: int, at_ns: int) -> float:
+    return round((at_ns - onset_ns) * 1e-6, 1)
 
 
 def harder_run(
@@ -92,9 +92,9 @@ def harder_run(
         constrained=part.constrained,
         blind_force_n=before,
         guarded_force_n=peak.body_force_n,
-        peak_ms=round((at - onset) * 1e-6, 1),
-        detected_ms=_after(onset, detected),
-        compliant_ms=_after(onset, compliant),
+        peak_ms=_ms_after(onset, at),
+        detected_ms=None if detected is None else _ms_after(onset, detected),
+        compliant_ms=None if compliant is None else _ms_after(onset, compliant),
         when=when,
     )
 
