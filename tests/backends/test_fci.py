@@ -18,10 +18,12 @@ import pytest
 import zenoh
 
 from tankguard.protocol.codec import decode
+from tankguard.protocol.keys import RobotKeys
 from tankguard.protocol.messages import RobotMode, RobotState
 from tankguard.protocol.transport import free_loopback_endpoint
 from tankguard.recording import read_messages
 from tankguard.services import launcher
+from tankguard.services.lease_client import RobotLease
 from tankguard.services.queries import read_answer
 from tests.support.stack import client, receive, service, stop, tankguard_command
 
@@ -88,7 +90,8 @@ def test_the_bridge_runs_the_hold_on_the_robots_clock(
     stats = json.loads(stats_file.read_text())
     assert stats["ticks"] == TICKS
     assert 0 <= stats["late_commands"] < TICKS  # counted; some commands were on time
-    assert f"{TICKS} ticks, {stats['late_commands']} late commands" in capfd.readouterr().err
+    err = capfd.readouterr().err
+    assert f"{TICKS} ticks, {stats['late_commands']} late commands" in err
 
     states = [decode(m.payload, RobotState) for m in read_messages(recording, [STATE_TOPIC])]
     commands = sum(1 for _ in read_messages(recording, [COMMAND_TOPIC]))
@@ -101,8 +104,12 @@ def test_the_bridge_runs_the_hold_on_the_robots_clock(
     # answers only a share of the states; what must hold is that commands flowed all along.
     assert commands >= 100
     moving = [s for s in states if s.mode is RobotMode.MOVE]
-    assert len(moving) >= TICKS // 2
-    drift = np.abs(np.array([s.q for s in moving]) - moving[0].q).max()
+    assert len(moving) >= 20, "torque control never started"
+    if len(moving) < TICKS // 2:
+        # The robot writes the last torque while commands are late, but, as FCI does, never
+        # for more than 20 in a row: then the bridge ends the motion and the robot holds.
+        assert "20 commands lost in a row: ending the motion" in err
+    drift = np.abs(np.array([s.q for s in states]) - moving[0].q).max()
     assert drift < 0.01  # [rad]: the commands reached the robot, and it holds
 
 
@@ -152,10 +159,11 @@ def test_the_hand_acts_while_the_robots_states_keep_coming(
     with (
         service("robot-server", *args, "--listen", endpoint, "--await", ""),
         client(endpoint) as session,
+        RobotLease(session, RobotKeys("panda"), "test") as lease,
     ):
         states = session.declare_subscriber(STATE_TOPIC, zenoh.handlers.FifoChannel(1 << 16))
         before = _newest(states, receive(states, RobotState))
-        replies = list(session.get("tankguard/panda/gripper/srv/homing", timeout=_START_S))
+        replies = list(lease.get("tankguard/panda/gripper/srv/homing", b"", _START_S))
         after = _newest(states, before)
     assert [read_answer(r).success for r in replies] == [True]
     # In-process, pylibfranka's blocking homing would stall the loop for its whole length: no

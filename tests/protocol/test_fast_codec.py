@@ -80,6 +80,8 @@ def _assert_same(ours: object, theirs: object) -> None:
 def test_every_type_without_strings_has_a_fast_path() -> None:
     assert set(_FIXED_CLASSES) == set(codec.MESSAGE_CLASSES) - {
         messages.CommandError,
+        messages.LeaseReply,
+        messages.LeaseRequest,
         messages.SafetyEvent,
         messages.ServiceReply,
     }

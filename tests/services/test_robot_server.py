@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import zenoh
 
-from tankguard.protocol.codec import decode, encode
+from tankguard.protocol.codec import encode
 from tankguard.protocol.keys import RobotKeys
 from tankguard.protocol.messages import (
     CollisionBehavior,
@@ -20,6 +20,7 @@ from tankguard.protocol.messages import (
     TorqueCommand,
 )
 from tankguard.protocol.transport import encoding_for
+from tankguard.services.lease_client import RobotLease
 from tests.support.stack import WAIT_S, client, receive, service
 
 KEYS = RobotKeys("panda")
@@ -30,13 +31,14 @@ ZERO = np.zeros(7)
 class FakeController:
     """The test plays the controller: it sees states and errors and sends what it likes."""
 
-    session: zenoh.Session
+    lease: RobotLease
     states: zenoh.Subscriber[zenoh.Handler[zenoh.Sample]]
     errors: zenoh.Subscriber[zenoh.Handler[zenoh.Sample]]
     commands: zenoh.Publisher
 
     def send(self, seq: int, tau: np.ndarray = ZERO) -> None:
-        self.commands.put(encode(TorqueCommand(seq=seq, tau_d=tau)))
+        command = encode(TorqueCommand(seq=seq, tau_d=tau))
+        self.commands.put(command, attachment=self.lease.attachment)
 
     def state(self) -> RobotState:
         return receive(self.states, RobotState)
@@ -45,11 +47,7 @@ class FakeController:
         return receive(self.errors, CommandError)
 
     def query(self, key: str, payload: bytes = b"") -> ServiceReply:
-        replies = self.session.get(key, payload=payload, timeout=WAIT_S)
-        for reply in replies:
-            assert reply.ok is not None, f"query {key} failed: {reply.err}"
-            return decode(reply.ok.payload.to_bytes(), ServiceReply)
-        raise AssertionError(f"no reply to {key}")
+        return self.lease.query(key, payload, WAIT_S)
 
 
 @pytest.fixture
@@ -58,15 +56,13 @@ def lockstep(endpoint: str) -> Iterator[FakeController]:
         service("robot-server", "--listen", endpoint, "--await", "controller"),
         client(endpoint) as session,
     ):
-        fake = FakeController(
-            session,
-            session.declare_subscriber(KEYS.state, zenoh.handlers.FifoChannel(4096)),
-            session.declare_subscriber(KEYS.command_error, zenoh.handlers.FifoChannel(64)),
-            session.declare_publisher(KEYS.command, encoding=encoding_for(TorqueCommand)),
-        )
-        token = session.liveliness().declare_token(KEYS.alive("controller"))
-        yield fake
-        token.undeclare()
+        states = session.declare_subscriber(KEYS.state, zenoh.handlers.FifoChannel(4096))
+        errors = session.declare_subscriber(KEYS.command_error, zenoh.handlers.FifoChannel(64))
+        commands = session.declare_publisher(KEYS.command, encoding=encoding_for(TorqueCommand))
+        with RobotLease(session, KEYS, "test") as lease:
+            token = session.liveliness().declare_token(KEYS.alive("controller"))
+            yield FakeController(lease, states, errors, commands)
+            token.undeclare()
 
 
 def test_malformed_mistyped_and_stale_commands_are_refused_and_not_applied(
@@ -76,9 +72,10 @@ def test_malformed_mistyped_and_stale_commands_are_refused_and_not_applied(
     assert first.seq == 0
     assert first.mode is RobotMode.MOVE
 
-    lockstep.commands.put(b"\x00\x01\x00\x00random bytes")
+    lease = lockstep.lease.attachment
+    lockstep.commands.put(b"\x00\x01\x00\x00random bytes", attachment=lease)
     assert lockstep.error().error == "DecodeError"
-    lockstep.commands.put(encode(first), encoding=encoding_for(RobotState))
+    lockstep.commands.put(encode(first), encoding=encoding_for(RobotState), attachment=lease)
     assert lockstep.error().error == "WrongMessageTypeError"
     lockstep.send(seq=41)
     stale = lockstep.error()
@@ -172,14 +169,16 @@ def test_realtime_twenty_lost_commands_raise_communication_constraints_violation
     ):
         states = session.declare_subscriber(KEYS.state, zenoh.handlers.FifoChannel(1 << 14))
         commands = session.declare_publisher(KEYS.command, encoding=encoding_for(TorqueCommand))
-        token = session.liveliness().declare_token(KEYS.alive("controller"))
-        answered = 0
-        while answered < 300:  # a controller that keeps up for 300 ticks
-            state = receive(states, RobotState)
-            commands.put(encode(TorqueCommand(seq=state.seq, tau_d=ZERO)))
-            answered += 1
-        # ...then falls silent: FCI holds the last torque and, after 20 losses, stops the robot.
-        state = receive(states, RobotState, where=lambda s: s.mode is RobotMode.REFLEX)
-        assert state.current_errors.communication_constraints_violation
-        assert state.control_command_success_rate < 0.9
-        token.undeclare()
+        with RobotLease(session, KEYS, "test") as lease:
+            token = session.liveliness().declare_token(KEYS.alive("controller"))
+            answered = 0
+            while answered < 300:  # a controller that keeps up for 300 ticks
+                state = receive(states, RobotState)
+                command = encode(TorqueCommand(seq=state.seq, tau_d=ZERO))
+                commands.put(command, attachment=lease.attachment)
+                answered += 1
+            # ...then falls silent: FCI holds the last torque and, after 20 losses, stops it.
+            state = receive(states, RobotState, where=lambda s: s.mode is RobotMode.REFLEX)
+            assert state.current_errors.communication_constraints_violation
+            assert state.control_command_success_rate < 0.9
+            token.undeclare()

@@ -22,6 +22,7 @@ from tankguard.protocol.messages import (
     TorqueCommand,
 )
 from tankguard.protocol.transport import encoding_for, free_loopback_endpoint
+from tankguard.services.lease_client import RobotLease
 from tankguard.workflows.task_run import TaskRunConfig, run_task
 from tests.support.stack import WAIT_S, client, receive, service, tankguard_command
 
@@ -69,8 +70,8 @@ def test_the_recording_holds_the_grippers_messages(baseline_run: tuple[TaskVerdi
     assert min(widths) == pytest.approx(0.02, abs=2e-3)  # closed on the 20 mm peg
 
 
-def _ask(session: zenoh.Session, key: str, payload: bytes = b"") -> zenoh.Handler[zenoh.Reply]:
-    return session.get(key, payload=payload, timeout=WAIT_S)
+def _ask(lease: RobotLease, key: str, payload: bytes = b"") -> zenoh.Handler[zenoh.Reply]:
+    return lease.get(key, payload, WAIT_S)
 
 
 def _answer(replies: zenoh.Handler[zenoh.Reply]) -> ServiceReply:
@@ -93,9 +94,13 @@ def _answer(replies: zenoh.Handler[zenoh.Reply]) -> ServiceReply:
 def test_a_bad_gripper_request_is_refused_by_name(
     endpoint: str, key: str, request_: object, expected: str
 ) -> None:
-    with service("robot-server", "--listen", endpoint), client(endpoint) as session:
+    with (
+        service("robot-server", "--listen", endpoint),
+        client(endpoint) as session,
+        RobotLease(session, KEYS, "test") as lease,
+    ):
         session.declare_subscriber(KEYS.state, zenoh.handlers.FifoChannel(16))
-        answer = _answer(_ask(session, key, encode(request_)))
+        answer = _answer(_ask(lease, key, encode(request_)))
     assert not answer.success
     assert answer.error.startswith("GripperCommandError")
     assert expected in answer.error
@@ -106,18 +111,20 @@ def test_a_grasp_of_air_fails_while_the_robot_ticks(endpoint: str) -> None:
         states = session.declare_subscriber(KEYS.state, zenoh.handlers.FifoChannel(1 << 14))
         hand = session.declare_subscriber(KEYS.gripper_state, zenoh.handlers.FifoChannel(1 << 12))
         commands = session.declare_publisher(KEYS.command, encoding=encoding_for(TorqueCommand))
-        token = session.liveliness().declare_token(KEYS.alive("controller"))
-        replies = _ask(session, KEYS.gripper_grasp, encode(GripperGrasp(0.02, 0.1, 20.0)))
-        answer = None
-        for _ in range(5000):  # the hand only moves as the robot ticks (lock-step)
-            state = receive(states, RobotState)
-            commands.put(encode(TorqueCommand(seq=state.seq, tau_d=np.zeros(7))))
-            reply = replies.try_recv()
-            if reply is not None:
-                assert reply.ok is not None
-                answer = decode(reply.ok.payload.to_bytes(), ServiceReply)
-                break
-        token.undeclare()
+        with RobotLease(session, KEYS, "test") as lease:
+            token = session.liveliness().declare_token(KEYS.alive("controller"))
+            replies = _ask(lease, KEYS.gripper_grasp, encode(GripperGrasp(0.02, 0.1, 20.0)))
+            answer = None
+            for _ in range(5000):  # the hand only moves as the robot ticks (lock-step)
+                state = receive(states, RobotState)
+                command = TorqueCommand(seq=state.seq, tau_d=np.zeros(7))
+                commands.put(encode(command), attachment=lease.attachment)
+                reply = replies.try_recv()
+                if reply is not None:
+                    assert reply.ok is not None
+                    answer = decode(reply.ok.payload.to_bytes(), ServiceReply)
+                    break
+            token.undeclare()
         last = receive(hand, GripperState)
     assert answer is not None, "the grasp never ended"
     assert not answer.success

@@ -87,6 +87,15 @@ class RobotBackend(Protocol):
         """Clear a reflex and its errors; resume torque control."""
         ...
 
+    def begin_motion(self) -> None:
+        """A new lease holder: torque control starts afresh unless a reflex awaits recovery."""
+        ...
+
+    def end_motion(self, *, lost: bool) -> None:
+        """The lease ended: stop the motion, with communication_constraints_violation if its
+        holder vanished (lost), as a safe stop if it released the robot."""
+        ...
+
 
 @runtime_checkable
 class GroundTruthSource(Protocol):

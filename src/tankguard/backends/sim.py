@@ -99,6 +99,14 @@ class SimBackend:
         """Clear a reflex or a safe stop; resume torque control."""
         self.robot.automatic_error_recovery()
 
+    def begin_motion(self) -> None:
+        """A new lease holder's motion (a reflex stays until recovery)."""
+        self.robot.begin_motion()
+
+    def end_motion(self, *, lost: bool) -> None:
+        """The lease ended: a reflex if its holder vanished, else a safe stop."""
+        self.robot.end_motion(lost=lost)
+
     def ground_truth(self) -> SimGroundTruth:
         """The true contact of the current tick."""
         return self.robot.ground_truth()

@@ -46,7 +46,8 @@ def _skew(v: Vector) -> Vector:
 
 def _vee_as(A: Vector) -> Vector:
     """The vector of as(A) = (A - A^T)/2."""
-    return 0.5 * np.array([A[2, 1] - A[1, 2], A[0, 2] - A[2, 0], A[1, 0] - A[0, 1]])
+    vee: Vector = np.array([A[2, 1] - A[1, 2], A[0, 2] - A[2, 0], A[1, 0] - A[0, 1]])
+    return 0.5 * vee
 
 
 class SpatialSpring:

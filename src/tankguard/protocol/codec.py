@@ -43,6 +43,8 @@ MESSAGE_CLASSES: Final[tuple[type, ...]] = (
     messages.TorqueCommand,
     messages.CollisionBehavior,
     messages.ServiceReply,
+    messages.LeaseRequest,
+    messages.LeaseReply,
     messages.SimGroundTruth,
     messages.CommandError,
     messages.GripperState,

@@ -2,7 +2,8 @@
 
 All keys of one robot live under ``tankguard/<robot>/``, so several robots share one zenoh
 network and a recorder can take ``tankguard/**``. The simulator's ground truth lives under
-``tankguard/<robot>/sim/``, a prefix no controller subscribes to.
+``tankguard/<robot>/sim/``, a prefix no controller subscribes to. The one controller that
+may command the robot holds a lease (``srv/claim``), kept alive by a token under ``lease/``.
 """
 
 from __future__ import annotations
@@ -44,6 +45,7 @@ class RobotKeys:
         "alive_prefix",
         "all",
         "automatic_error_recovery",
+        "claim",
         "command",
         "command_error",
         "gripper_grasp",
@@ -51,7 +53,9 @@ class RobotKeys:
         "gripper_move",
         "gripper_state",
         "gripper_stop",
+        "lease_prefix",
         "name",
+        "release",
         "safety_events",
         "set_collision_behavior",
         "sim_ground_truth",
@@ -71,6 +75,9 @@ class RobotKeys:
         self.command_error = f"{base}/events/command_error"
         self.set_collision_behavior = f"{base}/srv/set_collision_behavior"
         self.automatic_error_recovery = f"{base}/srv/automatic_error_recovery"
+        self.claim = f"{base}/srv/claim"
+        self.release = f"{base}/srv/release"
+        self.lease_prefix = f"{base}/lease"
         self.sim_prefix = f"{base}/sim"
         self.sim_ground_truth = f"{base}/sim/ground_truth"
         self.sim_world_truth = f"{base}/sim/world_truth"
@@ -83,6 +90,10 @@ class RobotKeys:
         self.gripper_move = f"{base}/gripper/srv/move"
         self.gripper_grasp = f"{base}/gripper/srv/grasp"
         self.gripper_stop = f"{base}/gripper/srv/stop"
+
+    def lease(self, holder: str) -> str:
+        """The liveliness token a lease holder keeps: the lease ends when the token does."""
+        return f"{self.lease_prefix}/{validate_robot_name(holder)}"
 
     def alive(self, service: str) -> str:
         """The liveliness token of one service of this robot."""

@@ -24,6 +24,8 @@ __all__ = [
     "GripperGrasp",
     "GripperMove",
     "GripperState",
+    "LeaseReply",
+    "LeaseRequest",
     "RobotMode",
     "RobotState",
     "SafetyEvent",
@@ -194,6 +196,26 @@ class ServiceReply:
 
     success: bool
     error: str = ""
+
+
+@dataclass(slots=True)
+class LeaseRequest:
+    """A claim of the robot: the holder's name, the last chunk of its lease liveliness token."""
+
+    __msgtype__: ClassVar[str] = "tankguard_msgs/msg/LeaseRequest"
+
+    holder: str
+
+
+@dataclass(slots=True)
+class LeaseReply:
+    """The answer to a claim: the lease (hex) to attach to every command and query."""
+
+    __msgtype__: ClassVar[str] = "tankguard_msgs/msg/LeaseReply"
+
+    success: bool
+    error: str = ""
+    lease: str = ""
 
 
 @dataclass(slots=True)

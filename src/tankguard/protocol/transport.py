@@ -132,11 +132,21 @@ def typename_from_encoding(encoding: zenoh.Encoding) -> str | None:
 
 
 class TypedPublisher:
-    """A publisher of one message type: encodes, tags the encoding, never drops."""
+    """A publisher of one message type: encodes, tags the encoding, never drops; attachment
+    (a lease) goes with every message."""
 
-    __slots__ = ("_publisher",)
+    __slots__ = ("_attachment", "_publisher")
 
-    def __init__(self, session: zenoh.Session, key: str, cls: type, *, realtime: bool) -> None:
+    def __init__(
+        self,
+        session: zenoh.Session,
+        key: str,
+        cls: type,
+        *,
+        realtime: bool,
+        attachment: bytes | None = None,
+    ) -> None:
+        self._attachment = attachment
         # BLOCK, not DROP: in lock-step a dropped state or command would stall the loop.
         self._publisher = session.declare_publisher(
             key,
@@ -148,11 +158,11 @@ class TypedPublisher:
 
     def put(self, message: object) -> None:
         """Encode and publish one message."""
-        self._publisher.put(encode(message))
+        self._publisher.put(encode(message), attachment=self._attachment)
 
     def put_raw(self, payload: bytes) -> None:
         """Publish bytes that are already CDR of this publisher's type (replay)."""
-        self._publisher.put(payload)
+        self._publisher.put(payload, attachment=self._attachment)
 
     def undeclare(self) -> None:
         """Withdraw the publisher."""

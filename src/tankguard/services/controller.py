@@ -4,6 +4,8 @@ The control law is injected (control.law.ControlLaw): this shell only decodes, c
 encodes and publishes, so the safety controller replaces the law and nothing else. A law that
 runs a task (control.law.TaskLaw) also gets its collision thresholds set on the robot before
 the first tick, and its gripper actions sent as they fall due, without blocking the loop.
+The controller holds the robot's lease (services.lease_client) from before its first tick and
+releases it when it stops; every command and query carries it.
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ from tankguard.control.law_name import LawName
 from tankguard.control.laws import LawFiles, build_law
 from tankguard.protocol.codec import decode, encode
 from tankguard.protocol.errors import DecodeError
-from tankguard.protocol.keys import DEFAULT_ROBOT_NAME
+from tankguard.protocol.keys import DEFAULT_ROBOT_NAME, RobotKeys
 from tankguard.protocol.messages import (
     RobotMode,
     RobotState,
@@ -32,7 +34,7 @@ from tankguard.protocol.transport import TransportConfig, TypedPublisher
 from tankguard.protocol.validation import path, reraised, string
 from tankguard.services.errors import ServiceConfigError, ServiceError
 from tankguard.services.gripper_client import GripperClient
-from tankguard.services.queries import read_answer
+from tankguard.services.lease_client import RobotLease
 from tankguard.services.runtime import ServiceRuntime
 
 __all__ = ["ControllerConfig", "main", "run_controller"]
@@ -80,31 +82,34 @@ def _latest(subscriber: zenoh.Subscriber[zenoh.Handler[zenoh.Sample]]) -> zenoh.
     return sample
 
 
-def _set_collision_behavior(runtime: ServiceRuntime, law: TaskLaw) -> None:
+def _set_collision_behavior(lease: RobotLease, keys: RobotKeys, law: TaskLaw) -> None:
     """Ask the robot for the task's thresholds before the first tick, as a libfranka program
     calls setCollisionBehavior before it starts a motion."""
     request = encode(law.task.controller.collision_behavior.to_message())
-    key = runtime.keys.set_collision_behavior
-    for reply in runtime.session.get(key, payload=request, timeout=_QUERY_TIMEOUT_S):
-        answer = read_answer(reply)
-        if not answer.success:
-            raise ServiceError(f"the robot refused the task's thresholds: {answer.error}")
-        return
-    raise ServiceError(f"no robot answered {key} within {_QUERY_TIMEOUT_S:.0f} s")
+    answer = lease.query(keys.set_collision_behavior, request, _QUERY_TIMEOUT_S)
+    if not answer.success:
+        raise ServiceError(f"the robot refused the task's thresholds: {answer.error}")
 
 
-def run_controller(runtime: ServiceRuntime, law: ControlLaw) -> None:
-    """The loop: answer every state until the runtime stops."""
+def run_controller(
+    runtime: ServiceRuntime,
+    law: ControlLaw,
+    lease: RobotLease,
+    states: zenoh.Subscriber[zenoh.Handler[zenoh.Sample]],
+) -> None:
+    """The loop: answer every state (on the subscriber declared before the claim, so that the
+    state a new lease gets is not missed) until the runtime stops."""
     keys = runtime.keys
-    states = runtime.session.declare_subscriber(keys.state, zenoh.handlers.FifoChannel(256))
-    commands = TypedPublisher(runtime.session, keys.command, TorqueCommand, realtime=True)
+    commands = TypedPublisher(
+        runtime.session, keys.command, TorqueCommand, realtime=True, attachment=lease.attachment
+    )
     task_law = law if isinstance(law, TaskLaw) else None
     safety = law if isinstance(law, SafetyLaw) else None
     tanks = TypedPublisher(runtime.session, keys.tank_state, TankState, realtime=False)
     safety_events = TypedPublisher(runtime.session, keys.safety_events, SafetyEvent, realtime=False)
-    gripper = GripperClient(runtime.session, keys, SERVICE) if task_law is not None else None
+    gripper = GripperClient(lease, keys, SERVICE) if task_law is not None else None
     if task_law is not None:
-        _set_collision_behavior(runtime, task_law)
+        _set_collision_behavior(lease, keys, task_law)
     runtime.announce_alive()
     warned_mode: int | None = None
     while not runtime.stop.is_set():
@@ -141,4 +146,9 @@ def main(config: ControllerConfig) -> int:
     """Run the controller service until SIGINT/SIGTERM; the exit code."""
     law = build_law(config.law, config.files)
     with ServiceRuntime(SERVICE, config.robot_name, config.transport) as runtime:
-        return runtime.run(lambda: run_controller(runtime, law))
+        keys = runtime.keys
+        states = runtime.session.declare_subscriber(keys.state, zenoh.handlers.FifoChannel(256))
+        with RobotLease(runtime.session, keys, SERVICE) as lease:
+            return runtime.run(
+                lambda: run_controller(runtime, law, lease, states), before_close=lease.release
+            )

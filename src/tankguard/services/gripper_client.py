@@ -16,6 +16,7 @@ from tankguard.control.gripper_request import request_payload
 from tankguard.control.task_schema import GripperAction
 from tankguard.protocol.keys import RobotKeys
 from tankguard.protocol.messages import ServiceReply
+from tankguard.services.lease_client import RobotLease
 from tankguard.services.queries import read_answer
 
 __all__ = ["GripperClient"]
@@ -24,10 +25,11 @@ _TIMEOUT_S: Final = 60.0
 
 
 class GripperClient:
-    """Sends gripper actions and collects their answers without blocking."""
+    """Sends gripper actions (with the robot's lease) and collects their answers without
+    blocking."""
 
-    def __init__(self, session: zenoh.Session, keys: RobotKeys, service: str) -> None:
-        self._session = session
+    def __init__(self, lease: RobotLease, keys: RobotKeys, service: str) -> None:
+        self._lease = lease
         self._keys = keys
         self._service = service
         self._pending: list[tuple[GripperAction, zenoh.Handler[zenoh.Reply]]] = []
@@ -35,7 +37,7 @@ class GripperClient:
     def request(self, action: GripperAction) -> None:
         """Send an action; its answer comes back through poll()."""
         key, payload = request_payload(self._keys, action)
-        replies = self._session.get(key, payload=payload, timeout=_TIMEOUT_S)
+        replies = self._lease.get(key, payload, _TIMEOUT_S)
         self._pending.append((action, replies))
 
     def poll(self) -> list[tuple[GripperAction, ServiceReply]]:

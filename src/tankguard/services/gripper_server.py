@@ -4,7 +4,8 @@ It lives in the robot-server's process because the emulated hand moves in the ro
 a request starts an action, the robot's ticks carry it out, and the query is answered when it
 ends (success or not, with the reason), as franka::Gripper's blocking calls return. A new
 request preempts a running one, whose query is answered with failure. GripperState is
-published every `publish_every` ticks and recorded like everything else.
+published every `publish_every` ticks and recorded like everything else. Only the robot's lease
+holder may move the hand: `refused` answers anyone else's request (and says so).
 """
 
 from __future__ import annotations
@@ -35,10 +36,12 @@ class GripperServer:
         backend: GripperBackend,
         lock: threading.Lock,
         publish_every: int,
+        refused: Callable[[zenoh.Query], bool],
     ) -> None:
         self._backend = backend
         self._lock = lock  # the robot-server's: actions start between ticks, never inside one
         self._publish_every = publish_every
+        self._refused = refused
         self._pending: zenoh.Query | None = None
         self._states = TypedPublisher(session, keys.gripper_state, GripperState, realtime=False)
         self._queryables = [
@@ -51,6 +54,8 @@ class GripperServer:
     def _start(self, query: zenoh.Query, start: Callable[[], None]) -> None:
         """Start an action and keep the query to answer when it ends; a request that does not
         decode or that the hand refuses is answered at once."""
+        if self._refused(query):
+            return
         try:
             with self._lock:
                 start()
@@ -75,6 +80,8 @@ class GripperServer:
         )
 
     def _on_stop(self, query: zenoh.Query) -> None:
+        if self._refused(query):
+            return
         with self._lock:
             self._backend.stop()
         answer(query, True)

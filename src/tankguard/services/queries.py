@@ -9,7 +9,7 @@ from tankguard.protocol.errors import DecodeError
 from tankguard.protocol.messages import ServiceReply
 from tankguard.protocol.transport import encoding_for
 
-__all__ = ["answer", "read_answer", "reply_error", "request_bytes"]
+__all__ = ["answer", "attachment_bytes", "read_answer", "reply", "reply_error", "request_bytes"]
 
 
 def reply_error(exc: BaseException) -> str:
@@ -22,10 +22,20 @@ def request_bytes(query: zenoh.Query) -> bytes:
     return query.payload.to_bytes() if query.payload is not None else b""
 
 
+def attachment_bytes(message: zenoh.Query | zenoh.Sample) -> bytes | None:
+    """A query's or a sample's attachment (a lease), None when it has none."""
+    attachment = message.attachment
+    return attachment.to_bytes() if attachment is not None else None
+
+
+def reply(query: zenoh.Query, message: object) -> None:
+    """Answer a query with a message of ours."""
+    query.reply(query.key_expr, encode(message), encoding=encoding_for(type(message)))
+
+
 def answer(query: zenoh.Query, success: bool, error: str = "") -> None:
     """Answer a query with a ServiceReply."""
-    reply = encode(ServiceReply(success=success, error=error))
-    query.reply(query.key_expr, reply, encoding=encoding_for(ServiceReply))
+    reply(query, ServiceReply(success=success, error=error))
 
 
 def read_answer(reply: zenoh.Reply) -> ServiceReply:

@@ -6,11 +6,20 @@ period; a command that has not arrived by the next tick is a lost packet, exactl
 it. A real robot (a RobotClock backend) keeps the time itself: each command is awaited until
 its deadline after the state, then the robot steps, holding the last torque if it was late.
 Malformed, mistyped and stale commands are refused with a CommandError and never applied.
+
+Only the controller that holds the robot's lease (services.ownership) may command it or call its
+queries; anyone else's are refused with NotOwnerError, published as a CommandError. A new lease
+starts a motion and, in lock-step, the current state is published again for its holder; a lease
+that ends with its holder's token (a killed controller) is a communication_constraints_violation
+at once, a released one a safe stop. While nobody holds the robot its ticks are not counted
+against any controller: in lock-step it waits, in real time it keeps its clock and holds still.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
+import secrets
 import sys
 import threading
 import time
@@ -29,11 +38,13 @@ from tankguard.backends.kind import BackendKind
 from tankguard.backends.seam import GroundTruthSource, RobotBackend, RobotClock
 from tankguard.backends.sim import SimBackend
 from tankguard.protocol.codec import decode, typename_of
-from tankguard.protocol.errors import DecodeError
-from tankguard.protocol.keys import DEFAULT_ROBOT_NAME
+from tankguard.protocol.errors import ConfigError, DecodeError
+from tankguard.protocol.keys import DEFAULT_ROBOT_NAME, validate_robot_name
 from tankguard.protocol.messages import (
     CollisionBehavior,
     CommandError,
+    LeaseReply,
+    LeaseRequest,
     RobotState,
     SimGroundTruth,
     SimHumanTruth,
@@ -48,9 +59,16 @@ from tankguard.protocol.transport import (
     typename_from_encoding,
 )
 from tankguard.protocol.validation import integer, path, reraised, string
-from tankguard.services.errors import ServiceConfigError, ServiceError
+from tankguard.services.errors import LeaseError, ServiceConfigError, ServiceError
 from tankguard.services.gripper_server import GripperServer
-from tankguard.services.queries import answer, reply_error, request_bytes
+from tankguard.services.ownership import Ownership
+from tankguard.services.queries import (
+    answer,
+    attachment_bytes,
+    reply,
+    reply_error,
+    request_bytes,
+)
 from tankguard.services.runtime import ServiceRuntime, await_tokens
 from tankguard.services.timing import TimingMode, fine_timer_slack, sleep_until
 from tankguard.sim_robot.config import SimConfig
@@ -169,8 +187,11 @@ class _Stats:
     def __init__(self) -> None:
         self.rtt_ns = array("q")
         self.ticks = 0
+        self.unowned = 0  # ticks of a robot's clock while nobody held it: nobody's lost packets
         self.on_time = 0
         self.overruns = 0
+        self.slips = 0  # ticks whose deadline the robot moved because its own tick ran late
+        self.slip_ns = 0
         self.started_ns = time.perf_counter_ns()
 
     @property
@@ -188,6 +209,9 @@ class _Stats:
             "on_time_fraction": self.on_time / self.ticks if self.ticks else 0.0,
             "late_commands": self.late,
             "overruns": self.overruns,
+            "slips": self.slips,
+            "slip_ms": self.slip_ns / 1e6,
+            "unowned_ticks": self.unowned,
             "rtt_p50_us": float(np.percentile(rtt, 50)) if rtt is not None else None,
             "rtt_p99_us": float(np.percentile(rtt, 99)) if rtt is not None else None,
         }
@@ -205,6 +229,10 @@ class RobotServer:
         self._lock = threading.Lock()  # queries act between ticks, never inside one
         self.stats = _Stats()
         self._refusals: dict[str, int] = {}
+        self._ownership = Ownership()
+        # The loop's own wake-up (a lease began or ended while it waits for a command): a
+        # session-local sample on the command key that carries this instead of a lease.
+        self._wake = secrets.token_bytes(16)
         session, keys = runtime.session, runtime.keys
         self._commands = session.declare_subscriber(keys.command, zenoh.handlers.FifoChannel(4096))
         self._states = TypedPublisher(session, keys.state, RobotState, realtime=True)
@@ -228,18 +256,76 @@ class RobotServer:
             )
         hand = backend.hand
         self._gripper = (
-            GripperServer(session, keys, hand, self._lock, _GRIPPER_STATE_EVERY)
+            GripperServer(
+                session, keys, hand, self._lock, _GRIPPER_STATE_EVERY, self._refused_query
+            )
             if hand is not None
             else None
         )
+        self._lease_tokens = session.liveliness().declare_subscriber(
+            f"{keys.lease_prefix}/*", self._on_lease_token, history=True
+        )
         self._queryables = [
+            session.declare_queryable(keys.claim, self._on_claim),
+            session.declare_queryable(keys.release, self._on_release),
             session.declare_queryable(keys.set_collision_behavior, self._on_collision_behavior),
             session.declare_queryable(keys.automatic_error_recovery, self._on_error_recovery),
         ]
 
+    # --- the lease (zenoh threads) -----------------------------------------------------------
+
+    def _wake_loop(self) -> None:
+        # When the session is closing there is no loop left to wake.
+        with contextlib.suppress(zenoh.ZError, ServiceError):
+            self._runtime.session.put(
+                self._runtime.keys.command,
+                b"",
+                attachment=self._wake,
+                allowed_destination=zenoh.Locality.SESSION_LOCAL,
+            )
+
+    def _on_lease_token(self, sample: zenoh.Sample) -> None:
+        holder = str(sample.key_expr).rsplit("/", 1)[-1]
+        if sample.kind == zenoh.SampleKind.PUT:
+            self._ownership.token_appeared(holder)
+        elif self._ownership.token_vanished(holder):
+            self._wake_loop()
+
+    def _on_claim(self, query: zenoh.Query) -> None:
+        try:
+            holder = validate_robot_name(decode(request_bytes(query), LeaseRequest).holder)
+            lease = self._ownership.claim(holder)
+        except (DecodeError, ConfigError, LeaseError) as exc:
+            reply(query, LeaseReply(success=False, error=reply_error(exc)))
+            return
+        self._wake_loop()
+        reply(query, LeaseReply(success=True, lease=lease.secret.hex()))
+
+    def _on_release(self, query: zenoh.Query) -> None:
+        try:
+            self._ownership.release(attachment_bytes(query))
+        except LeaseError as exc:
+            self._refuse(self._backend.state.seq, type(exc).__name__, f"srv/release: {exc}")
+            answer(query, False, reply_error(exc))
+            return
+        self._wake_loop()
+        answer(query, True)
+
+    def _refused_query(self, query: zenoh.Query) -> bool:
+        """True, once answered and published, when a query does not carry the lease."""
+        if self._ownership.owns(attachment_bytes(query)):
+            return False
+        key = str(query.key_expr).removeprefix(self._runtime.keys.all.removesuffix("**"))
+        detail = f"{key} without the lease: {self._ownership.refusal()}"
+        self._refuse(self._backend.state.seq, "NotOwnerError", detail)
+        answer(query, False, f"NotOwnerError: {detail}")
+        return True
+
     # --- queries (zenoh threads) -------------------------------------------------------------
 
     def _on_collision_behavior(self, query: zenoh.Query) -> None:
+        if self._refused_query(query):
+            return
         try:
             behavior = decode(request_bytes(query), CollisionBehavior)
             with self._lock:
@@ -250,6 +336,8 @@ class RobotServer:
         answer(query, True)
 
     def _on_error_recovery(self, query: zenoh.Query) -> None:
+        if self._refused_query(query):
+            return
         try:
             with self._lock:
                 self._backend.automatic_error_recovery()
@@ -272,7 +360,17 @@ class RobotServer:
             )
 
     def _accept(self, sample: zenoh.Sample, expected_seq: int) -> TorqueCommand | None:
-        """The command if it is a TorqueCommand for this tick; otherwise refuse it, None."""
+        """The command if it is the lease holder's TorqueCommand for this tick; otherwise
+        refuse it (the loop's own wake-up silently), None."""
+        secret = attachment_bytes(sample)
+        if not self._ownership.owns(secret):
+            if secret != self._wake:
+                self._refuse(
+                    expected_seq,
+                    "NotOwnerError",
+                    f"a command without the lease: {self._ownership.refusal()}",
+                )
+            return None
         typename = typename_from_encoding(sample.encoding)
         if typename is not None and typename != _TORQUE_COMMAND:
             self._refuse(
@@ -334,6 +432,33 @@ class RobotServer:
         ticks = self._config.ticks
         return self._runtime.stop.is_set() or (ticks is not None and self.stats.ticks >= ticks)
 
+    def _lease_changes(self, state: RobotState, *, step_on_end: bool) -> tuple[RobotState, bool]:
+        """React to the leases begun or ended since the last look: the state after, and
+        whether a new holder now waits for its first tick. step_on_end: the robot's clock is
+        stopped (lock-step, or waiting for a first command), so one tick without a command
+        shows the robot's reaction to a lost controller."""
+        granted = False
+        for event in self._ownership.take_events():
+            holder = event.lease.holder
+            with self._lock:
+                if event.ended:
+                    self._backend.end_motion(lost=event.lost)
+                else:
+                    self._backend.begin_motion()
+            how = "vanished" if event.lost else "released the robot"
+            print(
+                f"{SERVICE}: {holder} {how if event.ended else 'holds the robot'}",
+                file=sys.stderr,
+                flush=True,
+            )
+            granted = not event.ended
+            if event.ended and step_on_end:
+                state = self._step(None)
+        if granted:
+            with self._lock:
+                state = self._backend.state
+        return state, granted
+
     def run(self) -> None:
         """Wait for the awaited services, then tick until done or stopped."""
         self._runtime.announce_alive()
@@ -343,6 +468,8 @@ class RobotServer:
         with self._lock:
             first = self._backend.state
         self.stats = _Stats()
+        if self._ownership.pending:  # a controller claimed the robot before tick 0
+            first, _ = self._lease_changes(first, step_on_end=True)
         self._publish(first)
         if isinstance(self._backend, RobotClock):
             self._run_clocked(first, self._backend)
@@ -351,11 +478,20 @@ class RobotServer:
         else:
             self._run_realtime(first)
 
+    def _next_command(self, state: RobotState) -> tuple[TorqueCommand | None, RobotState]:
+        """Block for the holder's command answering the state, reacting to lease changes
+        meanwhile (a new holder gets the current state again); None when one was refused."""
+        sample = self._commands.handler.recv()
+        if self._ownership.pending:
+            state, granted = self._lease_changes(state, step_on_end=True)
+            if granted:
+                self._states.put(state)
+        return self._accept(sample, state.seq), state
+
     def _run_lockstep(self, state: RobotState) -> None:
-        receive = self._commands.handler.recv
         sent_ns = time.perf_counter_ns()
         while not self._done():
-            command = self._accept(receive(), state.seq)
+            command, state = self._next_command(state)
             if command is None:
                 continue
             self.stats.rtt_ns.append(time.perf_counter_ns() - sent_ns)
@@ -366,16 +502,20 @@ class RobotServer:
             state = self._step(command)
             sent_ns = time.perf_counter_ns()
 
+    def _first_command(self, state: RobotState) -> RobotState:
+        """As on FCI, a motion starts with its controller's first command: its start-up
+        (imports, first-call costs) is not a lost packet. The clock waits for it."""
+        while not self._done():
+            command, state = self._next_command(state)
+            if command is not None:
+                self.stats.ticks += 1
+                self.stats.on_time += 1
+                return self._step(command)
+        return state
+
     def _run_realtime(self, state: RobotState) -> None:
         fine_timer_slack()
-
-        # As on FCI, the motion starts with the controller's first command: its start-up
-        # (imports, first-call costs) is not a lost packet.
-        while (first := self._accept(self._commands.handler.recv(), state.seq)) is None:
-            pass
-        self.stats.ticks += 1
-        self.stats.on_time += 1
-        state = self._step(first)
+        state = self._first_command(state)
         poll = self._commands.handler.try_recv
         next_ns = time.perf_counter_ns() + CONTROL_PERIOD_NS
         while not self._done():
@@ -385,10 +525,32 @@ class RobotServer:
             command: TorqueCommand | None = None
             while (sample := poll()) is not None:
                 command = self._accept(sample, state.seq) or command
-            self.stats.ticks += 1
-            self.stats.on_time += command is not None
+            if self._ownership.pending:
+                state, granted = self._lease_changes(state, step_on_end=False)
+                if granted:
+                    self._states.put(state)
+                    state = self._first_command(state)
+                    next_ns = time.perf_counter_ns() + CONTROL_PERIOD_NS
+                    continue
+            if self._ownership.holder is None:
+                self.stats.unowned += 1
+            else:
+                self.stats.ticks += 1
+                self.stats.on_time += command is not None
             state = self._step(command)
-            next_ns += CONTROL_PERIOD_NS
+            next_ns = self._next_deadline(next_ns + CONTROL_PERIOD_NS)
+
+    def _next_deadline(self, scheduled_ns: int) -> int:
+        """When the next tick is due: on schedule, unless the robot's own tick (a stall of
+        this host) left its controller less than half a period to answer the state just sent.
+        Then the robot slips its clock, and counts it, rather than charge its own lateness to
+        the controller as lost packets: a real robot does not stall."""
+        earliest = time.perf_counter_ns() + CONTROL_PERIOD_NS // 2
+        if scheduled_ns >= earliest:
+            return scheduled_ns
+        self.stats.slips += 1
+        self.stats.slip_ns += earliest - scheduled_ns
+        return earliest
 
     def _await_command(self, seq: int, deadline_ns: int) -> TorqueCommand | None:
         """The command answering tick seq if it arrives by deadline_ns, else None."""
@@ -408,7 +570,7 @@ class RobotServer:
     def _run_clocked(self, state: RobotState, clock: RobotClock) -> None:
         """The robot's clock paces the loop: its step blocks until the robot's next state.
 
-        Until the controller's first command the robot idles and its states keep coming;
+        Until a lease holder's first command the robot idles and its states keep coming;
         from then on, a command not there by the deadline is late and the last torque held.
         """
         fine_timer_slack()
@@ -420,6 +582,9 @@ class RobotServer:
                 command = self._await_command(state.seq, sent_ns + clock.command_deadline_ns)
                 if command is not None:
                     self.stats.rtt_ns.append(time.perf_counter_ns() - sent_ns)
+                if self._ownership.pending:
+                    state, _ = self._lease_changes(state, step_on_end=False)
+                    started = False  # a new holder starts with its first command
                 if started or command is not None:
                     started = True
                     self.stats.ticks += 1
@@ -450,7 +615,8 @@ class RobotServer:
         if self._config.mode is TimingMode.REALTIME:
             print(
                 f"{SERVICE}: {self.stats.ticks} ticks, {self.stats.late} late commands "
-                "(the last torque held)",
+                f"(the last torque held), {self.stats.slips} ticks slipped "
+                f"({self.stats.slip_ns / 1e6:.1f} ms) by the robot's own stalls",
                 file=sys.stderr,
                 flush=True,
             )

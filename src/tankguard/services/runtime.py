@@ -88,8 +88,11 @@ class ServiceRuntime:
     def _on_signal(self, signum: int, frame: FrameType | None) -> None:
         self.stop.set()
 
-    def run(self, loop: Callable[[], None]) -> int:
-        """Run loop in a worker until it returns or a signal arrives; the exit code."""
+    def run(
+        self, loop: Callable[[], None], before_close: Callable[[], None] | None = None
+    ) -> int:
+        """Run loop in a worker until it returns or a signal arrives; the exit code.
+        before_close runs on a signal while the session is still open (a lease's release)."""
 
         def worker() -> None:
             try:
@@ -114,6 +117,8 @@ class ServiceRuntime:
             for sig, handler in previous.items():
                 signal.signal(sig, handler)
         if thread.is_alive():
+            if before_close is not None:
+                before_close()
             self.close()
             thread.join(timeout=5.0)
         if self._failure is None:

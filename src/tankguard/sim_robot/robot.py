@@ -395,6 +395,35 @@ class SimRobot:
             control_command_success_rate=0.0,
         )
 
+    def begin_motion(self) -> None:
+        """A new controller's motion (a new lease): from MOVE or a safe stop (IDLE), torque
+        control starts afresh, as a libfranka program's control() does; a reflex stays until
+        automatic_error_recovery()."""
+        if self._mode is not RobotMode.REFLEX:
+            self.automatic_error_recovery()
+
+    def end_motion(self, *, lost: bool) -> None:
+        """The controller is gone (its lease ended) while a motion may run.
+
+        lost: it vanished (killed, disconnected): the motion aborts with
+        communication_constraints_violation, as FCI's does when the commands stop; otherwise it
+        released the robot: a safe stop (IDLE). Either way the robot brakes and holds from the
+        next tick; the current state is replaced by a copy (same seq) that shows it.
+        """
+        if self._mode is not RobotMode.MOVE:
+            return
+        if lost:
+            self._raise_errors(communication_constraints_violation=True)
+        else:
+            self._enter_stop(RobotMode.IDLE)
+        self._state = dataclasses.replace(
+            self._state,
+            robot_mode=int(self._mode),
+            current_errors=self._errors,
+            last_motion_errors=self._last_motion_errors,
+            tau_j_d=np.zeros(NUM_JOINTS),
+        )
+
     def set_finger_width(self, width: float) -> None:
         """Sim only: set the hand's position servo to a width in [0, 0.08] [m] at once.
 

@@ -22,7 +22,7 @@ from tankguard.backends.fci.hand import FciHand, open_hand
 from tankguard.backends.fci.state import robot_state_from_franka
 from tankguard.backends.seam import Refusal
 from tankguard.protocol.messages import CollisionBehavior, RobotState, TorqueCommand
-from tankguard.protocol.robot import NUM_JOINTS
+from tankguard.protocol.robot import LOST_COMMANDS_LIMIT, NUM_JOINTS
 from tankguard.sim_robot.collision import CollisionThresholds
 
 __all__ = ["FciBackend", "open_fci"]
@@ -72,6 +72,7 @@ class FciBackend:
         self._control: pylibfranka.ActiveControlBase | None = None
         self._armed = True  # the next command starts torque control
         self._tau = np.zeros(NUM_JOINTS)
+        self._lost_in_row = 0
         self._seq = 0
         self._origin_ns = round(first.time.to_sec() * 1e9)
         self._state = robot_state_from_franka(first, 0, self._origin_ns)
@@ -102,10 +103,39 @@ class FciBackend:
         if refusal is not None and self._control is not None:
             self._armed = False
             self.finish()
+        self._count_lost(command is not None)
         raw = self._write_and_read() if self._control is not None else self._robot.read_once()
         self._seq += 1
         self._state = robot_state_from_franka(raw, self._seq, self._origin_ns)
         return self._state, refusal
+
+    def _count_lost(self, arrived: bool) -> None:
+        """The bridge writes the robot a torque every tick, so the robot never sees our lost
+        commands: the bridge keeps FCI's rule itself and ends the motion after 20 in a row
+        (the robot holds; automatic_error_recovery re-arms)."""
+        if arrived or self._control is None:
+            self._lost_in_row = 0
+            return
+        self._lost_in_row += 1
+        if self._lost_in_row >= LOST_COMMANDS_LIMIT:
+            print(
+                f"{SERVICE}: {LOST_COMMANDS_LIMIT} commands lost in a row: ending the motion",
+                file=sys.stderr,
+                flush=True,
+            )
+            self.end_motion(lost=True)
+
+    def begin_motion(self) -> None:
+        """A new lease holder: its first command starts torque control, unless the last motion
+        ended lost or in a reflex (then automatic_error_recovery must re-arm first)."""
+
+    def end_motion(self, *, lost: bool) -> None:
+        """The lease ended: finish the motion (the robot holds); a lost controller also
+        disarms torque control until automatic_error_recovery, as a reflex would."""
+        self.finish()
+        self._lost_in_row = 0
+        if lost:
+            self._armed = False
 
     def _write_and_read(self) -> pylibfranka.RobotState:
         control = self._control
