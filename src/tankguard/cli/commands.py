@@ -134,6 +134,14 @@ def _calibrate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _certs(args: argparse.Namespace) -> int:
+    from tankguard.protocol.certificates import create_certificates
+
+    for file in create_certificates(args.directory, renew=args.renew):
+        print(file)
+    return 0
+
+
 def _bench(args: argparse.Namespace) -> int:
     from tankguard.bench import controller, loop, recorder, service_start
     from tankguard.bench import plan as plan_bench
@@ -206,6 +214,13 @@ def add_parsers(sub: argparse._SubParsersAction[_Parser]) -> None:
         help="[s] the spread at t is the largest within this window (0.5); 0: over the task",
     )
     p.set_defaults(run=_calibrate)
+
+    p = sub.add_parser("certs", help="a development CA and one certificate per service (mTLS)")
+    p.add_argument("directory", type=Path, help="where the PEM files go (created)")
+    p.add_argument(
+        "--renew", action="store_true", help="issue new service certificates from the same CA"
+    )
+    p.set_defaults(run=_certs)
 
     p = sub.add_parser("bench", help="benchmarks that print their figures")
     p.add_argument("which", choices=["loop", "recorder", "controller", "plan", "report", "start"])

@@ -21,6 +21,8 @@ from typing import TYPE_CHECKING
 from tankguard.backends.kind import BackendKind
 from tankguard.cli import commands as tools
 from tankguard.control.law_name import LawName
+from tankguard.protocol.access_policy import DEFAULT_REPLAY_ROBOT
+from tankguard.protocol.certificate_files import ServiceRole
 from tankguard.protocol.errors import EXPECTED_ERRORS, report_error
 from tankguard.protocol.keys import DEFAULT_ROBOT_NAME
 from tankguard.protocol.toml_config import load_table
@@ -29,11 +31,12 @@ from tankguard.protocol.validation import table as validated_table
 from tankguard.services.timing import TimingMode
 
 if TYPE_CHECKING:
-    from tankguard.protocol.transport import Role, TransportConfig
+    from tankguard.protocol.transport import Role, SecureConfig, TransportConfig
 
 __all__ = ["build_parser", "main"]
 
-_ZENOH_KEYS = {"config_file", "connect", "listen"}
+_ZENOH_KEYS = {"config_file", "connect", "listen", "secure"}
+_SECURE_KEYS = {"directory", "replay_robot"}
 
 
 _Run = Callable[[argparse.Namespace], int]
@@ -69,6 +72,12 @@ def _add_common(parser: argparse.ArgumentParser, *, robot: bool = True) -> None:
     zenoh.add_argument("--zenoh-config", type=Path, help="zenoh JSON5 configuration file")
     zenoh.add_argument("--connect", action="append", default=[], help="endpoint to connect to")
     zenoh.add_argument("--listen", action="append", default=[], help="endpoint to listen on")
+    zenoh.add_argument(
+        "--secure",
+        type=Path,
+        metavar="DIR",
+        help="mutual TLS and access control with the certificates of `tankguard certs DIR`",
+    )
 
 
 def _add_robot(parser: argparse.ArgumentParser) -> None:
@@ -80,7 +89,10 @@ def _add_robot(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--robot-ip", help="the real robot's FCI address (with --robot fci)")
 
 
-def _transport(args: argparse.Namespace, role: Role) -> TransportConfig:
+def _transport(
+    args: argparse.Namespace, role: Role, identity: ServiceRole, robot_name: object
+) -> TransportConfig:
+    """The service's zenoh options: flags over the [zenoh] table (and [zenoh.secure])."""
     from tankguard.protocol.transport import TransportConfig
 
     table = load_table(args.config, "zenoh")
@@ -88,11 +100,33 @@ def _transport(args: argparse.Namespace, role: Role) -> TransportConfig:
     config_file = args.zenoh_config
     if config_file is None and "config_file" in table:
         config_file = Path(string("zenoh.config_file", table["config_file"]))
+    secure_table = dict(validated_table("zenoh.secure", table.get("secure", {})))
     return TransportConfig(
         role=role,
         connect=tuple(args.connect or _endpoints(table, "connect")),
         listen=tuple(args.listen or _endpoints(table, "listen")),
         config_file=config_file,
+        secure=_secure(args.secure, secure_table, identity, robot_name),
+    )
+
+
+def _secure(
+    flag: Path | None, table: Mapping[str, object], identity: ServiceRole, robot_name: object
+) -> SecureConfig | None:
+    """The secure profile from --secure DIR or [zenoh.secure] directory; None without."""
+    from tankguard.protocol.transport import SecureConfig
+
+    reject_unknown(table, _SECURE_KEYS, "zenoh.secure")
+    if flag is None and "directory" not in table:
+        return None
+    directory = flag or Path(string("zenoh.secure.directory", table["directory"]))
+    name = string("robot_name", robot_name) if robot_name is not None else DEFAULT_ROBOT_NAME
+    replay = table.get("replay_robot", DEFAULT_REPLAY_ROBOT)
+    return SecureConfig(
+        directory,
+        identity,
+        robot_name=name,
+        replay_robot=string("zenoh.secure.replay_robot", replay),
     )
 
 
@@ -153,7 +187,9 @@ def _robot_server(args: argparse.Namespace) -> int:
         | {
             "sim": SimConfig.from_mapping(sim_table),
             "fci": FciConfig.from_mapping(fci_table),
-            "transport": _transport(args, Role.HUB),
+            "transport": _transport(
+                args, Role.HUB, ServiceRole.ROBOT_SERVER, values.get("robot_name")
+            ),
         },
     )
     return robot_server.main(config)
@@ -171,7 +207,8 @@ def _controller(args: argparse.Namespace) -> int:
         nested=set(),
     )
     config = construct(
-        controller.ControllerConfig, values | {"transport": _transport(args, Role.CLIENT)}
+        controller.ControllerConfig,
+        values | {"transport": _transport(args, Role.CLIENT, ServiceRole.CONTROLLER, None)},
     )
     return controller.main(config)
 
@@ -188,7 +225,8 @@ def _recorder(args: argparse.Namespace) -> int:
         nested=set(),
     )
     config = construct(
-        recorder.RecorderConfig, values | {"transport": _transport(args, Role.CLIENT)}
+        recorder.RecorderConfig,
+        values | {"transport": _transport(args, Role.CLIENT, ServiceRole.RECORDER, None)},
     )
     return recorder.main(config)
 
@@ -204,9 +242,20 @@ def _replay(args: argparse.Namespace) -> int:
         rate=rate,
         await_services=tuple(args.await_.split(",")) if args.await_ else (),
         # Alone it is the hub the services connect to; told where a hub is, it joins it.
-        transport=_transport(args, Role.CLIENT if args.connect else Role.HUB),
+        transport=_transport(
+            args, Role.CLIENT if args.connect else Role.HUB, ServiceRole.REPLAY, None
+        ),
     )
     return replay.main(config)
+
+
+def _up_endpoint(args: argparse.Namespace) -> str:
+    """The hub's endpoint: as given, else loopback (over TLS under the secure profile)."""
+    from tankguard.protocol.transport import DEFAULT_ENDPOINT, SECURE_ENDPOINT
+
+    if args.endpoint is not None:
+        return str(args.endpoint)
+    return SECURE_ENDPOINT if args.secure is not None else DEFAULT_ENDPOINT
 
 
 def _up(args: argparse.Namespace) -> int:
@@ -219,11 +268,12 @@ def _up(args: argparse.Namespace) -> int:
         mode=args.mode,
         ticks=args.ticks,
         output=args.output,
-        endpoint=launcher.StackConfig.endpoint if args.endpoint is None else args.endpoint,
+        endpoint=_up_endpoint(args),
         config_file=args.config,
         overwrite=args.overwrite,
         pin=not args.no_pin,
         stats_file=args.stats,
+        secure=args.secure,
     )
     return launcher.main(config)
 
@@ -277,8 +327,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--no-pin", action="store_true", help="do not share one CPU between server and controller"
     )
-    # default: launcher.StackConfig.endpoint, resolved in _up (the launcher is not light)
+    # default: resolved in _up_endpoint (the transport module is not light)
     p.add_argument("--endpoint", help="the hub's endpoint")
+    p.add_argument(
+        "--secure", type=Path, metavar="DIR", help="every service in the secure profile (mTLS)"
+    )
     p.set_defaults(run=_up)
 
     tools.add_parsers(sub)

@@ -21,8 +21,15 @@ from typing import Final
 
 import zenoh
 
+from tankguard.protocol.certificate_files import ServiceRole
 from tankguard.protocol.keys import DEFAULT_ROBOT_NAME, RobotKeys
-from tankguard.protocol.transport import DEFAULT_ENDPOINT, Role, TransportConfig, open_session
+from tankguard.protocol.transport import (
+    DEFAULT_ENDPOINT,
+    Role,
+    SecureConfig,
+    TransportConfig,
+    open_session,
+)
 from tankguard.services.errors import LaunchError
 from tankguard.services.runtime import await_tokens
 
@@ -53,6 +60,9 @@ class StackConfig:
     [recorder] tables).
     robot, robot_ip, mode: the robot-server's --robot, --robot-ip and --mode; None leaves
     each to the config file or the robot-server's default (the sim, in lock-step).
+    secure: the certificate directory of the secure profile, handed to every service as
+    --secure (the launcher watches them with the monitor's certificate); endpoint must then
+    be a tls/ one.
     """
 
     robot: str | None = None
@@ -66,6 +76,7 @@ class StackConfig:
     overwrite: bool = False
     stats_file: Path | None = None
     pin: bool = True
+    secure: Path | None = None
 
 
 def stack_services(config: StackConfig) -> tuple[ServiceSpec, ...]:
@@ -73,6 +84,8 @@ def stack_services(config: StackConfig) -> tuple[ServiceSpec, ...]:
     common: tuple[str, ...] = ("--robot-name", config.robot_name)
     if config.config_file is not None:
         common = (*common, "--config", str(config.config_file))
+    if config.secure is not None:
+        common = (*common, "--secure", str(config.secure))
     server = [*common, "--listen", config.endpoint]
     for flag, value in (
         ("--robot", config.robot),
@@ -171,7 +184,10 @@ def main(config: StackConfig) -> int:
     specs = stack_services(config)
     try:
         stack.start(specs[0])
-        watcher = TransportConfig(role=Role.CLIENT, connect=(config.endpoint,))
+        secure = (
+            SecureConfig(config.secure, ServiceRole.MONITOR) if config.secure is not None else None
+        )
+        watcher = TransportConfig(role=Role.CLIENT, connect=(config.endpoint,), secure=secure)
         with open_session(watcher) as session:
             for spec in specs[1:]:
                 stack.start(spec)

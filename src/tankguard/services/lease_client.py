@@ -107,15 +107,21 @@ class RobotLease:
 
     def release(self) -> None:
         """Give the robot back (it stops safely); a robot that is gone is told nothing."""
-        if self._secret is None:
+        secret, self._secret = self._secret, None
+        if secret is None:
             return
         try:
-            answer = self.query(self._keys.release, timeout_s=_RELEASE_TIMEOUT_S)
+            replies = list(
+                self._session.get(
+                    self._keys.release, attachment=secret, timeout=_RELEASE_TIMEOUT_S
+                )
+            )
         except zenoh.ZError:
-            answer = ServiceReply(False, "the session is closed")
-        self._secret = None
-        if not answer.success:
-            print(f"{self.holder}: release not confirmed: {answer.error}", file=sys.stderr)
+            return  # the session is closed: the token, and with it the lease, is gone
+        for reply in replies:
+            answer = read_answer(reply)
+            if not answer.success:
+                print(f"{self.holder}: release refused: {answer.error}", file=sys.stderr)
 
     def _withdraw(self) -> None:
         token, self._token = self._token, None

@@ -46,6 +46,14 @@ class ReplayConfig:
     def __post_init__(self) -> None:
         if not (self.rate >= 0.0 and self.rate < float("inf")):
             raise ServiceConfigError(f"replay rate must be >= 0 (0: no waiting), got {self.rate}")
+        secure = self.transport.secure
+        if secure is not None and self.robot_name != secure.replay_robot:
+            # The hub would drop every message in silence: say so before the first.
+            raise ServiceConfigError(
+                f"under the secure profile a replay may publish only as robot "
+                f"{secure.replay_robot!r} (zenoh.secure.replay_robot), not {self.robot_name!r}:"
+                f" pass --robot-name {secure.replay_robot}"
+            )
 
 
 @dataclass

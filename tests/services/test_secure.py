@@ -1,0 +1,190 @@
+"""The secure profile on loopback: mutual TLS, and the hub's access control by certificate."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+import numpy as np
+import pytest
+import zenoh
+
+from tankguard.protocol.certificate_files import CertificateError, ServiceRole
+from tankguard.protocol.certificates import create_certificates
+from tankguard.protocol.codec import encode
+from tankguard.protocol.errors import ConfigError
+from tankguard.protocol.keys import RobotKeys
+from tankguard.protocol.messages import CommandError, RobotState, TorqueCommand
+from tankguard.protocol.transport import (
+    Role,
+    SecureConfig,
+    TransportConfig,
+    encoding_for,
+    free_loopback_endpoint,
+    open_session,
+)
+from tankguard.recording import read_messages
+from tankguard.services import launcher
+from tankguard.services.errors import LeaseError
+from tankguard.services.lease_client import RobotLease
+from tests.support.stack import WAIT_S, receive, service, tankguard_command
+
+KEYS = RobotKeys("panda")
+PUSH = np.array([0.0, 8.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+
+
+@pytest.fixture(scope="module")
+def certs(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    directory = tmp_path_factory.mktemp("certs")
+    create_certificates(directory)
+    return directory
+
+
+@pytest.fixture
+def tls_endpoint() -> str:
+    return free_loopback_endpoint().replace("tcp/", "tls/")
+
+
+@contextmanager
+def _session(endpoint: str, certs: Path, role: ServiceRole) -> Iterator[zenoh.Session]:
+    secure = SecureConfig(certs, role)
+    session = open_session(TransportConfig(role=Role.CLIENT, connect=(endpoint,), secure=secure))
+    try:
+        yield session
+    finally:
+        session.close()
+
+
+def _bare_tls(endpoint: str, certs: Path, client: tuple[Path, Path] | None) -> zenoh.Config:
+    """A session that trusts our CA but presents the given certificate and key, or none."""
+    config = zenoh.Config()
+    config.insert_json5("mode", '"client"')
+    config.insert_json5("scouting/multicast/enabled", "false")
+    config.insert_json5("scouting/gossip/enabled", "false")
+    config.insert_json5("connect/endpoints", json.dumps([endpoint]))
+    config.insert_json5("connect/timeout_ms", "2000")
+    tls: dict[str, object] = {"root_ca_certificate": str(certs / "ca.crt"), "enable_mtls": True}
+    if client is not None:
+        tls |= {"connect_certificate": str(client[0]), "connect_private_key": str(client[1])}
+    config.insert_json5("transport/link/tls", json.dumps(tls))
+    return config
+
+
+def test_without_a_certificate_of_our_ca_no_session_connects(
+    certs: Path, tls_endpoint: str, tmp_path: Path
+) -> None:
+    stranger = tmp_path / "stranger"
+    create_certificates(stranger)  # another authority: a valid certificate, not one of ours
+    with service("robot-server", "--secure", str(certs), "--listen", tls_endpoint):
+        with _session(tls_endpoint, certs, ServiceRole.RECORDER):
+            pass  # the hub is up and takes a certificate of ours
+        attempts = {
+            "no certificate": None,
+            "another authority's": (stranger / "controller.crt", stranger / "controller.key"),
+        }
+        for client in attempts.values():
+            with pytest.raises(zenoh.ZError, match="Unable to connect"):
+                zenoh.open(_bare_tls(tls_endpoint, certs, client)).close()
+        plain = tls_endpoint.replace("tls/", "tcp/")
+        with pytest.raises(ConfigError, match="could not open a zenoh session"):
+            open_session(TransportConfig(role=Role.CLIENT, connect=(plain,))).close()
+
+
+def test_the_recorders_certificate_cannot_command_even_with_the_lease(
+    certs: Path, tls_endpoint: str
+) -> None:
+    with (
+        service(
+            "robot-server",
+            "--secure",
+            str(certs),
+            "--listen",
+            tls_endpoint,
+            "--await",
+            "controller",
+        ),
+        _session(tls_endpoint, certs, ServiceRole.CONTROLLER) as controller,
+        _session(tls_endpoint, certs, ServiceRole.RECORDER) as recorder,
+    ):
+        states = controller.declare_subscriber(KEYS.state, zenoh.handlers.FifoChannel(1024))
+        errors = controller.declare_subscriber(KEYS.command_error, zenoh.handlers.FifoChannel(64))
+        heard = recorder.declare_subscriber(KEYS.state, zenoh.handlers.FifoChannel(1024))
+        with RobotLease(controller, KEYS, "controller") as lease:
+            # Its claim never reaches the robot: only a controller may query.
+            with (
+                pytest.raises(LeaseError, match="no robot answered"),
+                RobotLease(recorder, KEYS, "recorder"),
+            ):
+                pass
+            commands = controller.declare_publisher(
+                KEYS.command, encoding=encoding_for(TorqueCommand)
+            )
+            forged = recorder.declare_publisher(KEYS.command, encoding=encoding_for(TorqueCommand))
+            token = controller.liveliness().declare_token(KEYS.alive("controller"))
+            state = receive(states, RobotState)
+            for _ in range(20):
+                # The recorder has stolen the lease and answers first, with a push...
+                push = encode(TorqueCommand(seq=state.seq, tau_d=PUSH))
+                forged.put(push, attachment=lease.attachment)
+                # ...and a command without the lease, which the robot would refuse by name.
+                forged.put(encode(TorqueCommand(seq=state.seq, tau_d=PUSH)))
+                zero = encode(TorqueCommand(seq=state.seq, tau_d=np.zeros(7)))
+                commands.put(zero, attachment=lease.attachment)
+                following = receive(states, RobotState)
+                # Had either reached the robot, the push would be this tick's torque (or the
+                # controller's command stale); the robot never saw them.
+                assert following.seq == state.seq + 1
+                np.testing.assert_allclose(following.tau_j_d, np.zeros(7), atol=1e-9)
+                state = following
+            # The recorder hears the robot's states: it may subscribe.
+            assert receive(heard, RobotState).seq >= 0
+            # A command without the lease from the controller's certificate does reach it.
+            commands.put(encode(TorqueCommand(seq=state.seq, tau_d=PUSH)))
+            assert receive(errors, CommandError).error == "NotOwnerError"
+            token.undeclare()
+
+
+def test_a_secure_profile_with_a_plain_endpoint_or_no_certificates_is_named(
+    certs: Path, tmp_path: Path
+) -> None:
+    secure = SecureConfig(certs, ServiceRole.CONTROLLER)
+    with pytest.raises(ConfigError, match="not TLS"):
+        TransportConfig(connect=("tcp/127.0.0.1:7447",), secure=secure)
+    (tmp_path / "ca.crt").write_text("")
+    with pytest.raises(CertificateError, match="tankguard certs"):
+        SecureConfig(tmp_path, ServiceRole.CONTROLLER)
+    result = subprocess.run(
+        tankguard_command("controller", "--secure", str(tmp_path / "absent")),
+        capture_output=True,
+        text=True,
+        timeout=WAIT_S,
+        check=False,
+    )
+    assert result.returncode == 1
+    assert "does not exist: create it with `tankguard certs" in result.stderr
+    assert "Traceback" not in result.stderr
+
+
+def test_certs_refuses_to_overwrite_and_renews_from_the_same_authority(tmp_path: Path) -> None:
+    created = create_certificates(tmp_path)
+    assert {path.name for path in created} >= {"ca.crt", "ca.key", "controller.crt"}
+    assert oct((tmp_path / "controller.key").stat().st_mode & 0o777) == "0o600"
+    with pytest.raises(CertificateError, match="--renew"):
+        create_certificates(tmp_path)
+    ca, old = (tmp_path / "ca.crt").read_bytes(), (tmp_path / "controller.crt").read_bytes()
+    renewed = create_certificates(tmp_path, renew=True)
+    assert tmp_path / "ca.crt" not in renewed
+    assert (tmp_path / "ca.crt").read_bytes() == ca
+    assert (tmp_path / "controller.crt").read_bytes() != old
+
+
+def test_up_runs_the_whole_stack_in_the_secure_profile(
+    certs: Path, tls_endpoint: str, tmp_path: Path
+) -> None:
+    output = tmp_path / "run.mcap"
+    config = launcher.StackConfig(ticks=300, output=output, endpoint=tls_endpoint, secure=certs)
+    assert launcher.main(config) == 0
+    assert sum(1 for _ in read_messages(output, [KEYS.command])) == 300
