@@ -6,6 +6,9 @@
   trip from publishing a state to receiving its command.
 - realtime_on_time_fraction: the same stack in real-time mode (1 ms wall-clock period): the
   fraction of ticks whose command arrived before the next tick.
+- secure_lockstep_ticks_per_s, secure_rtt_p50_us, secure_rtt_p99_us: the lock-step stack again
+  in the secure profile (mutual TLS on every link, the hub's access control), its runs
+  alternating with the plain ones so that both see the same machine.
 - sleep_loop_on_time_fraction: the ceiling this machine sets on that figure: a loop that does
   nothing but sleep to 1 ms boundaries, the fraction of its wake-ups less than half a period late.
 Each figure is the median of its repetitions.
@@ -21,6 +24,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from tankguard.control.joint_impedance import HoldPose
+from tankguard.protocol.certificates import create_certificates
 from tankguard.protocol.json_record import JsonObject, JsonRecord, json_object
 from tankguard.protocol.messages import TorqueCommand
 from tankguard.protocol.robot import CONTROL_PERIOD_NS
@@ -77,20 +81,26 @@ class LoopFigures(JsonRecord):
     sleep_loop_on_time_fraction: float
     rtt_p50_us: float
     rtt_p99_us: float
+    secure_lockstep_ticks_per_s: float
+    secure_rtt_p50_us: float
+    secure_rtt_p99_us: float
     lockstep_runs: int
     lockstep_ticks: int
 
 
-def stack_stats(mode: str, ticks: int) -> JsonObject:
-    """Run the three-process stack for ticks and return the robot-server's timing figures."""
+def stack_stats(mode: str, ticks: int, secure: Path | None = None) -> JsonObject:
+    """Run the three-process stack for ticks (in the secure profile with the certificates in
+    secure) and return the robot-server's timing figures."""
+    endpoint = free_loopback_endpoint()
     with tempfile.TemporaryDirectory() as tmp:
         stats = Path(tmp) / "stats.json"
         config = launcher.StackConfig(
             mode=mode,
             ticks=ticks,
             output=Path(tmp) / "bench.mcap",
-            endpoint=free_loopback_endpoint(),
+            endpoint=endpoint if secure is None else endpoint.replace("tcp/", "tls/"),
             stats_file=stats,
+            secure=secure,
         )
         code = launcher.main(config)
         if code != 0:
@@ -109,11 +119,17 @@ def _figure(stats: JsonObject, key: str) -> int | float:
 
 def run(realtime_seconds: float = 60.0, lockstep_ticks: int = 10_000) -> LoopFigures:
     """All figures of this benchmark."""
-    lockstep = [stack_stats("lockstep", lockstep_ticks) for _ in range(3)]
+    lockstep: list[JsonObject] = []
+    secure: list[JsonObject] = []
+    with tempfile.TemporaryDirectory() as certs:
+        create_certificates(Path(certs))
+        for _ in range(3):
+            lockstep.append(stack_stats("lockstep", lockstep_ticks))
+            secure.append(stack_stats("lockstep", lockstep_ticks, Path(certs)))
     realtime = stack_stats("realtime", int(realtime_seconds * 1000))
 
-    def median(key: str) -> float:
-        return round(statistics.median(_figure(r, key) for r in lockstep), 1)
+    def median(key: str, runs: list[JsonObject] = lockstep) -> float:
+        return round(statistics.median(_figure(r, key) for r in runs), 1)
 
     return LoopFigures(
         lockstep_ticks_per_s=median("ticks_per_s"),
@@ -124,6 +140,9 @@ def run(realtime_seconds: float = 60.0, lockstep_ticks: int = 10_000) -> LoopFig
         sleep_loop_on_time_fraction=sleep_loop_on_time_fraction(),
         rtt_p50_us=median("rtt_p50_us"),
         rtt_p99_us=median("rtt_p99_us"),
+        secure_lockstep_ticks_per_s=median("ticks_per_s", secure),
+        secure_rtt_p50_us=median("rtt_p50_us", secure),
+        secure_rtt_p99_us=median("rtt_p99_us", secure),
         lockstep_runs=len(lockstep),
         lockstep_ticks=lockstep_ticks,
     )

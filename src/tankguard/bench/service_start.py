@@ -1,9 +1,11 @@
 """`tankguard bench start`: how long each service takes to come up, and its resident memory then.
 
 Each service is started as `tankguard` starts it (a process running the command line), a client
-of a hub session this benchmark opens on loopback. Up is when its liveliness token arrives: it
-has opened its session and declared what it subscribes to. The resident memory is read from
-/proc at that moment: what the libraries it loaded cost. Medians of five starts each.
+of a robot-server on loopback that is up before the clock starts (the controller claims the
+robot before it announces itself). Up is when its liveliness token arrives: it has opened its
+session, declared what it subscribes to and, the controller, holds the robot's lease. The
+resident memory is read from /proc at that moment: what the libraries it loaded cost. Medians
+of five starts each.
 """
 
 from __future__ import annotations
@@ -41,34 +43,48 @@ def _resident_kib(pid: int) -> int:
     raise RuntimeError(f"no VmRSS for process {pid}")
 
 
+def _await_token(
+    tokens: zenoh.Subscriber[zenoh.Handler[zenoh.Sample]],
+    process: subprocess.Popen[bytes],
+    service: str,
+) -> None:
+    deadline = time.perf_counter() + _TIMEOUT_S
+    while time.perf_counter() < deadline:
+        sample = tokens.handler.try_recv()
+        if sample is not None and sample.kind == zenoh.SampleKind.PUT:
+            return
+        if process.poll() is not None:
+            raise RuntimeError(f"{service} exited with {process.returncode} at start")
+        time.sleep(0.001)
+    raise RuntimeError(f"{service} did not come up within {_TIMEOUT_S:.0f} s")
+
+
+def _spawn(*args: str) -> subprocess.Popen[bytes]:
+    return subprocess.Popen([sys.executable, "-m", "tankguard.cli", *args])
+
+
 def _start_once(service: str, directory: Path, n: int) -> tuple[float, int]:
     """[s] from spawn to the service's liveliness token; [KiB] its resident memory then."""
     endpoint = free_loopback_endpoint()
     keys = RobotKeys(DEFAULT_ROBOT_NAME)
-    session = open_session(TransportConfig(role=Role.HUB, listen=(endpoint,)))
+    robot = _spawn("robot-server", "--listen", endpoint, "--await", service)
     try:
-        tokens = session.liveliness().declare_subscriber(
-            keys.alive(service), zenoh.handlers.FifoChannel(16)
-        )
-        args = [a.format(dir=directory, n=n) for a in _SERVICES[service]]
-        started = time.perf_counter()
-        process = subprocess.Popen(
-            [sys.executable, "-m", "tankguard.cli", args[0], "--connect", endpoint, *args[1:]]
-        )
-        try:
-            while time.perf_counter() - started < _TIMEOUT_S:
-                sample = tokens.handler.try_recv()
-                if sample is not None and sample.kind == zenoh.SampleKind.PUT:
-                    return time.perf_counter() - started, _resident_kib(process.pid)
-                if process.poll() is not None:
-                    raise RuntimeError(f"{service} exited with {process.returncode} at start")
-                time.sleep(0.001)
-            raise RuntimeError(f"{service} did not come up within {_TIMEOUT_S:.0f} s")
-        finally:
-            process.terminate()
-            process.wait(timeout=10)
+        with open_session(TransportConfig(role=Role.CLIENT, connect=(endpoint,))) as session:
+            watch = session.liveliness().declare_subscriber
+            _await_token(watch(keys.alive("robot-server"), history=True), robot, "robot-server")
+            tokens = watch(keys.alive(service), zenoh.handlers.FifoChannel(16))
+            args = [a.format(dir=directory, n=n) for a in _SERVICES[service]]
+            started = time.perf_counter()
+            process = _spawn(args[0], "--connect", endpoint, *args[1:])
+            try:
+                _await_token(tokens, process, service)
+                return time.perf_counter() - started, _resident_kib(process.pid)
+            finally:
+                process.terminate()
+                process.wait(timeout=10)
     finally:
-        session.close()
+        robot.terminate()
+        robot.wait(timeout=10)
 
 
 @dataclass(frozen=True)

@@ -143,7 +143,7 @@ def _certs(args: argparse.Namespace) -> int:
 
 
 def _bench(args: argparse.Namespace) -> int:
-    from tankguard.bench import controller, loop, recorder, service_start
+    from tankguard.bench import controller, controller_kill, loop, recorder, service_start
     from tankguard.bench import plan as plan_bench
     from tankguard.bench import report as report_bench
 
@@ -154,6 +154,7 @@ def _bench(args: argparse.Namespace) -> int:
         "plan": lambda: plan_bench.run(with_runs=not args.solve_only),
         "report": report_bench.run,
         "start": service_start.run,
+        "kill": controller_kill.run,
     }
     print_figures(benches[args.which]().to_json(), args.json)
     return 0
@@ -223,7 +224,9 @@ def add_parsers(sub: argparse._SubParsersAction[_Parser]) -> None:
     p.set_defaults(run=_certs)
 
     p = sub.add_parser("bench", help="benchmarks that print their figures")
-    p.add_argument("which", choices=["loop", "recorder", "controller", "plan", "report", "start"])
+    p.add_argument(
+        "which", choices=["loop", "recorder", "controller", "plan", "report", "start", "kill"]
+    )
     p.add_argument("--solve-only", action="store_true", help="plan: no task runs")
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
     p.add_argument("--realtime-seconds", type=float, default=60.0, help="loop: real-time run")
