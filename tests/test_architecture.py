@@ -42,12 +42,13 @@ ALLOWED: dict[str, frozenset[str]] = {
     "bench": _LIBRARIES,
 }
 ZENOH_ALLOWED = ("protocol/transport.py", "services/", "bench/")
-# What a process must never load, by the module it starts from.
+# What a process must never load, by the module it starts from (cryptography: only `tankguard
+# certs` makes certificates; a service only names their files).
 PROCESS_NEVER_LOADS = {
-    "tankguard.services.recorder": {"mujoco", "pinocchio", "casadi", "matplotlib"},
-    "tankguard.services.replay": {"mujoco", "pinocchio", "casadi", "matplotlib"},
-    "tankguard.services.controller": {"mujoco", "casadi", "matplotlib"},
-    "tankguard.services.robot_server": {"pinocchio", "casadi", "matplotlib"},
+    "tankguard.services.recorder": {"mujoco", "pinocchio", "casadi", "matplotlib", "cryptography"},
+    "tankguard.services.replay": {"mujoco", "pinocchio", "casadi", "matplotlib", "cryptography"},
+    "tankguard.services.controller": {"mujoco", "casadi", "matplotlib", "cryptography"},
+    "tankguard.services.robot_server": {"pinocchio", "casadi", "matplotlib", "cryptography"},
     # The batch mode runs without transport.
     "tankguard.workflows.batch": {"zenoh"},
 }

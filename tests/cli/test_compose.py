@@ -42,3 +42,20 @@ def test_the_robot_is_chosen_by_the_environment() -> None:
     command = _substituted(compose["services"]["robot-server"]["command"], chosen)
     args = build_parser().parse_args(command)
     assert (args.robot, args.robot_ip, args.robot_name) == ("fci", "172.16.0.2", "panda")
+
+
+def test_the_secure_profile_gives_each_service_its_own_certificate_as_secrets() -> None:
+    base = yaml.safe_load((ROOT / "docker" / "compose.yaml").read_text())
+    secure = yaml.safe_load((ROOT / "docker" / "compose.secure.yaml").read_text())
+    assert set(secure["services"]) == set(base["services"])
+    files = {name: Path(entry["file"]).name for name, entry in secure["secrets"].items()}
+    parser = build_parser()
+    for name, service in secure["services"].items():
+        args = parser.parse_args(_substituted(service["command"], {}))
+        assert args.command == name
+        assert args.secure == Path("/run/secrets")
+        assert all(e.startswith("tls/") for e in [*args.connect, *args.listen])
+        mounted = {secret["target"]: files[secret["source"]] for secret in service["secrets"]}
+        # The files service_files looks for, each from the file `tankguard certs` wrote so.
+        expected = {"ca.crt", f"{name}.crt", f"{name}.key"}
+        assert mounted == {target: target for target in expected}

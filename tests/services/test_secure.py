@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import subprocess
+import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -188,3 +189,48 @@ def test_up_runs_the_whole_stack_in_the_secure_profile(
     config = launcher.StackConfig(ticks=300, output=output, endpoint=tls_endpoint, secure=certs)
     assert launcher.main(config) == 0
     assert sum(1 for _ in read_messages(output, [KEYS.command])) == 300
+
+
+def _next(subscriber: zenoh.Subscriber[zenoh.Handler[zenoh.Sample]]) -> zenoh.Sample:
+    deadline = time.monotonic() + WAIT_S
+    while (sample := subscriber.handler.try_recv()) is None:
+        assert time.monotonic() < deadline, "nothing arrived"
+        time.sleep(0.001)
+    return sample
+
+
+def test_a_replay_publishes_under_its_own_robot_name_only(certs: Path, tls_endpoint: str) -> None:
+    hub_config = SecureConfig(certs, ServiceRole.ROBOT_SERVER)
+    hub = open_session(TransportConfig(role=Role.HUB, listen=(tls_endpoint,), secure=hub_config))
+    try:
+        with (
+            _session(tls_endpoint, certs, ServiceRole.REPLAY) as replay,
+            _session(tls_endpoint, certs, ServiceRole.RECORDER) as recorder,
+        ):
+            heard = recorder.declare_subscriber("tankguard/**", zenoh.handlers.FifoChannel(64))
+            at_hub = hub.declare_subscriber("tankguard/**", zenoh.handlers.FifoChannel(64))
+            replay.put(KEYS.state, b"the live robot's key")
+            replay.put(RobotKeys("replay").state, b"its own")
+            sample = _next(heard)
+            assert (str(sample.key_expr), sample.payload.to_bytes()) == (
+                "tankguard/replay/state",
+                b"its own",
+            )
+            assert str(_next(at_hub).key_expr) == "tankguard/replay/state"
+            assert heard.handler.try_recv() is None
+            assert at_hub.handler.try_recv() is None
+    finally:
+        hub.close()
+
+
+def test_a_replay_under_the_live_robots_name_is_refused_at_start(certs: Path) -> None:
+    result = subprocess.run(
+        tankguard_command("replay", "any.mcap", "--secure", str(certs), "--robot-name", "panda"),
+        capture_output=True,
+        text=True,
+        timeout=WAIT_S,
+        check=False,
+    )
+    assert result.returncode == 1
+    assert "may publish only as robot 'replay'" in result.stderr
+    assert "Traceback" not in result.stderr

@@ -252,6 +252,40 @@ def test_nineteen_lost_packets_are_extrapolated_twenty_abort() -> None:
     assert state.mode is RobotMode.MOVE
 
 
+def test_a_lost_controller_is_a_reflex_at_once_and_the_arm_stops_and_holds() -> None:
+    robot, state = _moving_robot()
+    robot.end_motion(lost=True)
+    # The current tick shows it, before any further step.
+    assert robot.state.seq == state.seq
+    assert robot.state.mode is RobotMode.REFLEX
+    assert robot.state.current_errors.active() == ("communication_constraints_violation",)
+    push = np.full(7, 3.0)
+    state = run(robot, 300, lambda s: push)  # nobody's commands act now
+    assert np.abs(robot.plant_dq).max() < 5e-3
+    assert state.mode is RobotMode.REFLEX
+    robot.begin_motion()  # a new holder: the reflex stays until it recovers
+    assert robot.state.mode is RobotMode.REFLEX
+    robot.automatic_error_recovery()
+    assert run(robot, 3, zero).mode is RobotMode.MOVE
+
+
+def test_a_released_robot_stops_safely_and_a_new_holder_starts_afresh() -> None:
+    robot, state = _moving_robot()
+    robot.end_motion(lost=False)
+    assert robot.state.mode is RobotMode.IDLE
+    assert not robot.state.current_errors.any()
+    state = run(robot, 300, lambda s: np.full(7, 3.0))
+    assert np.abs(robot.plant_dq).max() < 5e-3
+    robot.end_motion(lost=True)  # no motion runs: nothing to abort
+    assert robot.state.mode is RobotMode.IDLE
+    robot.begin_motion()
+    assert robot.state.mode is RobotMode.MOVE
+    assert robot.state.control_command_success_rate == 0.0
+    state = run(robot, 5, lambda s: np.full(7, 0.1))
+    assert state.mode is RobotMode.MOVE
+    assert (state.tau_j_d > 0).all()
+
+
 def test_success_rate_over_the_last_hundred() -> None:
     robot = ideal()
     state = robot.state

@@ -5,7 +5,8 @@
   processes over loopback zenoh, as `tankguard up` runs them; the server measures the round
   trip from publishing a state to receiving its command.
 - realtime_on_time_fraction: the same stack in real-time mode (1 ms wall-clock period): the
-  fraction of ticks whose command arrived before the next tick.
+  fraction of ticks whose command arrived before the next tick; realtime_slips: the ticks whose
+  deadline the robot moved after a stall of its own (each still gave half a period).
 - secure_lockstep_ticks_per_s, secure_rtt_p50_us, secure_rtt_p99_us: the lock-step stack again
   in the secure profile (mutual TLS on every link, the hub's access control), its runs
   alternating with the plain ones so that both see the same machine.
@@ -78,6 +79,7 @@ class LoopFigures(JsonRecord):
     realtime_on_time_fraction: float
     realtime_ticks: int | float
     realtime_overruns: int | float
+    realtime_slips: int | float
     sleep_loop_on_time_fraction: float
     rtt_p50_us: float
     rtt_p99_us: float
@@ -137,6 +139,7 @@ def run(realtime_seconds: float = 60.0, lockstep_ticks: int = 10_000) -> LoopFig
         realtime_on_time_fraction=_figure(realtime, "on_time_fraction"),
         realtime_ticks=_figure(realtime, "ticks"),
         realtime_overruns=_figure(realtime, "overruns"),
+        realtime_slips=_figure(realtime, "slips"),
         sleep_loop_on_time_fraction=sleep_loop_on_time_fraction(),
         rtt_p50_us=median("rtt_p50_us"),
         rtt_p99_us=median("rtt_p99_us"),
