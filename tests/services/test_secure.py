@@ -59,18 +59,16 @@ def _session(endpoint: str, certs: Path, role: ServiceRole) -> Iterator[zenoh.Se
         session.close()
 
 
-def _bare_tls(endpoint: str, certs: Path, client: tuple[Path, Path] | None) -> zenoh.Config:
-    """A session that trusts our CA but presents the given certificate and key, or none."""
+def _bare_client(endpoint: str, tls: dict[str, object] | None) -> zenoh.Config:
+    """A session that gives up after 2 s, with the given TLS settings (None: plain TCP)."""
     config = zenoh.Config()
     config.insert_json5("mode", '"client"')
     config.insert_json5("scouting/multicast/enabled", "false")
     config.insert_json5("scouting/gossip/enabled", "false")
     config.insert_json5("connect/endpoints", json.dumps([endpoint]))
     config.insert_json5("connect/timeout_ms", "2000")
-    tls: dict[str, object] = {"root_ca_certificate": str(certs / "ca.crt"), "enable_mtls": True}
-    if client is not None:
-        tls |= {"connect_certificate": str(client[0]), "connect_private_key": str(client[1])}
-    config.insert_json5("transport/link/tls", json.dumps(tls))
+    if tls is not None:
+        config.insert_json5("transport/link/tls", json.dumps(tls))
     return config
 
 
@@ -82,16 +80,23 @@ def test_without_a_certificate_of_our_ca_no_session_connects(
     with service("robot-server", "--secure", str(certs), "--listen", tls_endpoint):
         with _session(tls_endpoint, certs, ServiceRole.RECORDER):
             pass  # the hub is up and takes a certificate of ours
+        trust = {"root_ca_certificate": str(certs / "ca.crt"), "enable_mtls": True}
+        foreign = stranger / "controller"
         attempts = {
-            "no certificate": None,
-            "another authority's": (stranger / "controller.crt", stranger / "controller.key"),
+            "no certificate": (tls_endpoint, trust),
+            "another authority's certificate": (
+                tls_endpoint,
+                trust
+                | {
+                    "connect_certificate": str(foreign.with_suffix(".crt")),
+                    "connect_private_key": str(foreign.with_suffix(".key")),
+                },
+            ),
+            "plain TCP": (tls_endpoint.replace("tls/", "tcp/"), None),
         }
-        for client in attempts.values():
+        for endpoint, tls in attempts.values():
             with pytest.raises(zenoh.ZError, match="Unable to connect"):
-                zenoh.open(_bare_tls(tls_endpoint, certs, client)).close()
-        plain = tls_endpoint.replace("tls/", "tcp/")
-        with pytest.raises(ConfigError, match="could not open a zenoh session"):
-            open_session(TransportConfig(role=Role.CLIENT, connect=(plain,))).close()
+                zenoh.open(_bare_client(endpoint, tls)).close()
 
 
 def test_the_recorders_certificate_cannot_command_even_with_the_lease(
@@ -117,7 +122,7 @@ def test_the_recorders_certificate_cannot_command_even_with_the_lease(
             # Its claim never reaches the robot: only a controller may query.
             with (
                 pytest.raises(LeaseError, match="no robot answered"),
-                RobotLease(recorder, KEYS, "recorder"),
+                RobotLease(recorder, KEYS, "recorder", claim_timeout_s=1.0),
             ):
                 pass
             commands = controller.declare_publisher(
@@ -191,12 +196,11 @@ def test_up_runs_the_whole_stack_in_the_secure_profile(
     assert sum(1 for _ in read_messages(output, [KEYS.command])) == 300
 
 
-def _next(subscriber: zenoh.Subscriber[zenoh.Handler[zenoh.Sample]]) -> zenoh.Sample:
-    deadline = time.monotonic() + WAIT_S
-    while (sample := subscriber.handler.try_recv()) is None:
-        assert time.monotonic() < deadline, "nothing arrived"
-        time.sleep(0.001)
-    return sample
+def _keys_heard(subscriber: zenoh.Subscriber[zenoh.Handler[zenoh.Sample]]) -> set[str]:
+    keys = set()
+    while (sample := subscriber.handler.try_recv()) is not None:
+        keys.add(str(sample.key_expr))
+    return keys
 
 
 def test_a_replay_publishes_under_its_own_robot_name_only(certs: Path, tls_endpoint: str) -> None:
@@ -207,18 +211,20 @@ def test_a_replay_publishes_under_its_own_robot_name_only(certs: Path, tls_endpo
             _session(tls_endpoint, certs, ServiceRole.REPLAY) as replay,
             _session(tls_endpoint, certs, ServiceRole.RECORDER) as recorder,
         ):
-            heard = recorder.declare_subscriber("tankguard/**", zenoh.handlers.FifoChannel(64))
-            at_hub = hub.declare_subscriber("tankguard/**", zenoh.handlers.FifoChannel(64))
-            replay.put(KEYS.state, b"the live robot's key")
-            replay.put(RobotKeys("replay").state, b"its own")
-            sample = _next(heard)
-            assert (str(sample.key_expr), sample.payload.to_bytes()) == (
-                "tankguard/replay/state",
-                b"its own",
-            )
-            assert str(_next(at_hub).key_expr) == "tankguard/replay/state"
-            assert heard.handler.try_recv() is None
-            assert at_hub.handler.try_recv() is None
+            heard = recorder.declare_subscriber("tankguard/**", zenoh.handlers.FifoChannel(4096))
+            at_hub = hub.declare_subscriber("tankguard/**", zenoh.handlers.FifoChannel(4096))
+            own = RobotKeys("replay").state
+            recorder_heard: set[str] = set()
+            deadline = time.monotonic() + WAIT_S
+            # Until the recorder's subscription has reached the hub, nothing is forwarded to it.
+            while own not in recorder_heard:
+                assert time.monotonic() < deadline, "the replay's own messages never arrived"
+                replay.put(KEYS.state, b"the live robot's key")
+                replay.put(own, b"its own")
+                time.sleep(0.01)
+                recorder_heard |= _keys_heard(heard)
+        assert recorder_heard == {own}
+        assert _keys_heard(at_hub) == {own}
     finally:
         hub.close()
 

@@ -33,10 +33,18 @@ _TOKEN_RETRY_S: Final = 0.02
 
 
 class RobotLease:
-    """The lease of one robot, held by one session under a holder name unique to it."""
+    """The lease of one robot, held by one session under a holder name unique to it;
+    claim_timeout_s: how long a claim waits for the robot's answer."""
 
-    def __init__(self, session: zenoh.Session, keys: RobotKeys, service: str) -> None:
+    def __init__(
+        self,
+        session: zenoh.Session,
+        keys: RobotKeys,
+        service: str,
+        claim_timeout_s: float = _CLAIM_TIMEOUT_S,
+    ) -> None:
         self._session = session
+        self._claim_timeout_s = claim_timeout_s
         self._keys = keys
         self.holder = f"{service}-{session.zid()}"
         self._token: zenoh.LivelinessToken | None = None
@@ -71,7 +79,7 @@ class RobotLease:
 
     def _claim(self) -> bytes:
         request = encode(LeaseRequest(holder=self.holder))
-        deadline = time.monotonic() + _CLAIM_TIMEOUT_S
+        deadline = time.monotonic() + self._claim_timeout_s
         while True:
             answer = self._claim_once(request)
             if answer.success:
@@ -81,15 +89,15 @@ class RobotLease:
             time.sleep(_TOKEN_RETRY_S)
 
     def _claim_once(self, request: bytes) -> LeaseReply:
-        key = self._keys.claim
-        for reply in self._session.get(key, payload=request, timeout=_CLAIM_TIMEOUT_S):
+        key, timeout_s = self._keys.claim, self._claim_timeout_s
+        for reply in self._session.get(key, payload=request, timeout=timeout_s):
             if reply.ok is None:
                 return LeaseReply(False, f"the claim failed: {reply.err}")
             try:
                 return decode(reply.ok.payload.to_bytes(), LeaseReply)
             except DecodeError as exc:
                 return LeaseReply(False, f"DecodeError: {exc}")
-        raise LeaseError(f"no robot answered {key} within {_CLAIM_TIMEOUT_S:.0f} s")
+        raise LeaseError(f"no robot answered {key} within {timeout_s:g} s")
 
     def get(self, key: str, payload: bytes, timeout_s: float) -> zenoh.Handler[zenoh.Reply]:
         """Send a query carrying the lease; its replies come through the handler."""
