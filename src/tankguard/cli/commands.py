@@ -143,7 +143,14 @@ def _certs(args: argparse.Namespace) -> int:
 
 
 def _bench(args: argparse.Namespace) -> int:
-    from tankguard.bench import controller, controller_kill, loop, recorder, service_start
+    from tankguard.bench import (
+        controller,
+        controller_kill,
+        loop,
+        recorder,
+        service_start,
+        tick_cost,
+    )
     from tankguard.bench import plan as plan_bench
     from tankguard.bench import report as report_bench
 
@@ -155,6 +162,7 @@ def _bench(args: argparse.Namespace) -> int:
         "report": report_bench.run,
         "start": service_start.run,
         "kill": controller_kill.run,
+        "tick": lambda: tick_cost.run(mode=args.mode),
     }
     print_figures(benches[args.which]().to_json(), args.json)
     return 0
@@ -225,7 +233,11 @@ def add_parsers(sub: argparse._SubParsersAction[_Parser]) -> None:
 
     p = sub.add_parser("bench", help="benchmarks that print their figures")
     p.add_argument(
-        "which", choices=["loop", "recorder", "controller", "plan", "report", "start", "kill"]
+        "which",
+        choices=["loop", "recorder", "controller", "plan", "report", "start", "kill", "tick"],
+    )
+    p.add_argument(
+        "--mode", choices=["lockstep", "realtime"], default="lockstep", help="tick: the mode"
     )
     p.add_argument("--solve-only", action="store_true", help="plan: no task runs")
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")

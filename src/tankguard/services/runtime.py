@@ -19,6 +19,7 @@ from tankguard.protocol.errors import EXPECTED_ERRORS, report_error
 from tankguard.protocol.keys import RobotKeys
 from tankguard.protocol.transport import TransportConfig, open_session
 from tankguard.services.errors import ServiceError
+from tankguard.services.timing import name_this_thread
 
 __all__ = ["ServiceRuntime", "await_tokens"]
 
@@ -95,6 +96,7 @@ class ServiceRuntime:
         before_close runs on a signal while the session is still open (a lease's release)."""
 
         def worker() -> None:
+            name_this_thread(f"{self.service[:10]}-loop")
             try:
                 loop()
             except zenoh.ZError as exc:

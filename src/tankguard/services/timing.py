@@ -7,7 +7,11 @@ import ctypes
 import time
 from enum import StrEnum
 
-__all__ = ["TimingMode", "fine_timer_slack", "sleep_until"]
+__all__ = ["TimingMode", "fine_timer_slack", "name_this_thread", "sleep_until"]
+
+_PR_SET_NAME = 15
+_PR_SET_TIMERSLACK = 29
+_COMM_CHARS = 15  # what Linux keeps of a thread's name
 
 
 class TimingMode(StrEnum):
@@ -20,7 +24,14 @@ class TimingMode(StrEnum):
 def fine_timer_slack() -> None:
     """Ask Linux for 1 ns timer slack so that sleeps end within microseconds of their target."""
     with contextlib.suppress(OSError, AttributeError):
-        ctypes.CDLL(None).prctl(29, 1, 0, 0, 0)  # PR_SET_TIMERSLACK
+        ctypes.CDLL(None).prctl(_PR_SET_TIMERSLACK, 1, 0, 0, 0)
+
+
+def name_this_thread(name: str) -> None:
+    """Give the calling thread a name the OS shows (top -H, /proc, py-spy), so that a service's
+    loop stands apart from zenoh's rx/tx threads and Python's others."""
+    with contextlib.suppress(OSError, AttributeError):
+        ctypes.CDLL(None).prctl(_PR_SET_NAME, name[:_COMM_CHARS].encode(), 0, 0, 0)
 
 
 def sleep_until(target_ns: int) -> None:
