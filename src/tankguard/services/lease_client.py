@@ -17,16 +17,16 @@ from typing import Final
 
 import zenoh
 
-from tankguard.protocol.codec import decode, encode
-from tankguard.protocol.errors import DecodeError
+from tankguard.protocol.codec import encode
 from tankguard.protocol.keys import RobotKeys
 from tankguard.protocol.messages import LeaseReply, LeaseRequest, ServiceReply
 from tankguard.services.errors import LeaseError
-from tankguard.services.queries import read_answer
+from tankguard.services.queries import read_answer, read_reply
 
 __all__ = ["RobotLease"]
 
 _CLAIM_TIMEOUT_S: Final = 10.0
+_QUERY_TIMEOUT_S: Final = 10.0
 _RELEASE_TIMEOUT_S: Final = 1.0
 # The token and the claim travel separately: the robot may see the claim first.
 _TOKEN_RETRY_S: Final = 0.02
@@ -91,12 +91,7 @@ class RobotLease:
     def _claim_once(self, request: bytes) -> LeaseReply:
         key, timeout_s = self._keys.claim, self._claim_timeout_s
         for reply in self._session.get(key, payload=request, timeout=timeout_s):
-            if reply.ok is None:
-                return LeaseReply(False, f"the claim failed: {reply.err}")
-            try:
-                return decode(reply.ok.payload.to_bytes(), LeaseReply)
-            except DecodeError as exc:
-                return LeaseReply(False, f"DecodeError: {exc}")
+            return read_reply(reply, LeaseReply)
         raise LeaseError(f"no robot answered {key} within {timeout_s:g} s")
 
     def get(self, key: str, payload: bytes, timeout_s: float) -> zenoh.Handler[zenoh.Reply]:
@@ -106,7 +101,7 @@ class RobotLease:
         )
 
     def query(
-        self, key: str, payload: bytes = b"", timeout_s: float = _CLAIM_TIMEOUT_S
+        self, key: str, payload: bytes = b"", timeout_s: float = _QUERY_TIMEOUT_S
     ) -> ServiceReply:
         """A robot query carrying the lease, waited for: the robot's answer."""
         for reply in self.get(key, payload, timeout_s):

@@ -1,15 +1,29 @@
-"""The robot-server's queries, both ends: every one is answered with a ServiceReply."""
+"""The robot-server's queries, both ends: every one is answered with a ServiceReply, but the
+claim, answered with a LeaseReply."""
 
 from __future__ import annotations
+
+from typing import TypeVar
 
 import zenoh
 
 from tankguard.protocol.codec import decode, encode
 from tankguard.protocol.errors import DecodeError
-from tankguard.protocol.messages import ServiceReply
+from tankguard.protocol.messages import LeaseReply, ServiceReply
 from tankguard.protocol.transport import encoding_for
 
-__all__ = ["answer", "attachment_bytes", "read_answer", "reply", "reply_error", "request_bytes"]
+__all__ = [
+    "answer",
+    "attachment_bytes",
+    "read_answer",
+    "read_reply",
+    "reply",
+    "reply_error",
+    "request_bytes",
+]
+
+# What a robot's query is answered with: each has success and error first.
+A = TypeVar("A", ServiceReply, LeaseReply)
 
 
 def reply_error(exc: BaseException) -> str:
@@ -38,11 +52,16 @@ def answer(query: zenoh.Query, success: bool, error: str = "") -> None:
     reply(query, ServiceReply(success=success, error=error))
 
 
+def read_reply(reply: zenoh.Reply, cls: type[A]) -> A:
+    """The answer of type cls in a reply; a failed query or a malformed answer is a failure."""
+    if reply.ok is None:
+        return cls(False, f"the query failed: {reply.err}")
+    try:
+        return decode(reply.ok.payload.to_bytes(), cls)
+    except DecodeError as exc:
+        return cls(False, reply_error(exc))
+
+
 def read_answer(reply: zenoh.Reply) -> ServiceReply:
     """The ServiceReply in a reply; a failed query or a malformed answer is a failure."""
-    if reply.ok is None:
-        return ServiceReply(False, f"the query failed: {reply.err}")
-    try:
-        return decode(reply.ok.payload.to_bytes(), ServiceReply)
-    except DecodeError as exc:
-        return ServiceReply(False, reply_error(exc))
+    return read_reply(reply, ServiceReply)

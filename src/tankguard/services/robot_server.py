@@ -302,10 +302,11 @@ class RobotServer:
         reply(query, LeaseReply(success=True, lease=lease.secret.hex()))
 
     def _on_release(self, query: zenoh.Query) -> None:
+        if self._refused_query(query):
+            return
         try:
             self._ownership.release(attachment_bytes(query))
-        except LeaseError as exc:
-            self._refuse(self._backend.state.seq, type(exc).__name__, f"srv/release: {exc}")
+        except LeaseError as exc:  # the lease ended between the check and the release
             answer(query, False, reply_error(exc))
             return
         self._wake_loop()
