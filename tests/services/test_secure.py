@@ -46,7 +46,7 @@ def certs(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 @pytest.fixture
 def tls_endpoint() -> str:
-    return free_loopback_endpoint().replace("tcp/", "tls/")
+    return free_loopback_endpoint(secure=True)
 
 
 @contextmanager
@@ -153,6 +153,16 @@ def test_the_recorders_certificate_cannot_command_even_with_the_lease(
             token.undeclare()
 
 
+def _refused_at_start(*args: str) -> str:
+    """A tankguard command that must end at once with one named error: its stderr."""
+    result = subprocess.run(
+        tankguard_command(*args), capture_output=True, text=True, timeout=WAIT_S, check=False
+    )
+    assert result.returncode == 1
+    assert "Traceback" not in result.stderr
+    return result.stderr
+
+
 def test_a_secure_profile_with_a_plain_endpoint_or_no_certificates_is_named(
     certs: Path, tmp_path: Path
 ) -> None:
@@ -162,16 +172,8 @@ def test_a_secure_profile_with_a_plain_endpoint_or_no_certificates_is_named(
     (tmp_path / "ca.crt").write_text("")
     with pytest.raises(CertificateError, match="tankguard certs"):
         SecureConfig(tmp_path, ServiceRole.CONTROLLER)
-    result = subprocess.run(
-        tankguard_command("controller", "--secure", str(tmp_path / "absent")),
-        capture_output=True,
-        text=True,
-        timeout=WAIT_S,
-        check=False,
-    )
-    assert result.returncode == 1
-    assert "does not exist: create it with `tankguard certs" in result.stderr
-    assert "Traceback" not in result.stderr
+    stderr = _refused_at_start("controller", "--secure", str(tmp_path / "absent"))
+    assert "does not exist: create it with `tankguard certs" in stderr
 
 
 def test_certs_refuses_to_overwrite_and_renews_from_the_same_authority(tmp_path: Path) -> None:
@@ -230,13 +232,7 @@ def test_a_replay_publishes_under_its_own_robot_name_only(certs: Path, tls_endpo
 
 
 def test_a_replay_under_the_live_robots_name_is_refused_at_start(certs: Path) -> None:
-    result = subprocess.run(
-        tankguard_command("replay", "any.mcap", "--secure", str(certs), "--robot-name", "panda"),
-        capture_output=True,
-        text=True,
-        timeout=WAIT_S,
-        check=False,
+    stderr = _refused_at_start(
+        "replay", "any.mcap", "--secure", str(certs), "--robot-name", "panda"
     )
-    assert result.returncode == 1
-    assert "may publish only as robot 'replay'" in result.stderr
-    assert "Traceback" not in result.stderr
+    assert "may publish only as robot 'replay'" in stderr

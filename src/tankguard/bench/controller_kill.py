@@ -22,7 +22,6 @@ import os
 import signal
 import statistics
 import subprocess
-import sys
 import threading
 import time
 from dataclasses import dataclass
@@ -36,6 +35,7 @@ from tankguard.protocol.keys import DEFAULT_ROBOT_NAME, RobotKeys
 from tankguard.protocol.messages import RobotMode, RobotState
 from tankguard.protocol.transport import Role, TransportConfig, free_loopback_endpoint, open_session
 from tankguard.services.errors import LeaseError
+from tankguard.services.launcher import tankguard_command
 from tankguard.services.lease_client import RobotLease
 
 __all__ = ["KillFigures", "run"]
@@ -103,7 +103,7 @@ def _signal_once(
     endpoint: str, states: _States, cpu: set[int], sig: signal.Signals
 ) -> tuple[float, int] | None:
     """One controller run and signal: ([ms], [ticks]) to the reflex, None if it came first."""
-    command = [sys.executable, "-m", "tankguard.cli", "controller", "--connect", endpoint]
+    command = tankguard_command("controller", "--connect", endpoint)
     controller = subprocess.Popen(command, stderr=subprocess.DEVNULL)
     try:
         os.sched_setaffinity(controller.pid, cpu)
@@ -180,10 +180,9 @@ def run() -> KillFigures:
     endpoint = free_loopback_endpoint()
     keys = RobotKeys(DEFAULT_ROBOT_NAME)
     cpu = {min(os.sched_getaffinity(0))}
-    server_command = [
-        sys.executable, "-m", "tankguard.cli", "robot-server", "--listen", endpoint,
-        "--mode", "realtime", "--await", "controller",
-    ]  # fmt: skip
+    server_command = tankguard_command(
+        "robot-server", "--listen", endpoint, "--mode", "realtime", "--await", "controller"
+    )
     server = subprocess.Popen(server_command, stderr=subprocess.DEVNULL)
     try:
         os.sched_setaffinity(server.pid, cpu)

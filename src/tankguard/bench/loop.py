@@ -93,14 +93,13 @@ class LoopFigures(JsonRecord):
 def stack_stats(mode: str, ticks: int, secure: Path | None = None) -> JsonObject:
     """Run the three-process stack for ticks (in the secure profile with the certificates in
     secure) and return the robot-server's timing figures."""
-    endpoint = free_loopback_endpoint()
     with tempfile.TemporaryDirectory() as tmp:
         stats = Path(tmp) / "stats.json"
         config = launcher.StackConfig(
             mode=mode,
             ticks=ticks,
             output=Path(tmp) / "bench.mcap",
-            endpoint=endpoint if secure is None else endpoint.replace("tcp/", "tls/"),
+            endpoint=free_loopback_endpoint(secure=secure is not None),
             stats_file=stats,
             secure=secure,
         )

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import statistics
 import subprocess
-import sys
 import tempfile
 import time
 from dataclasses import dataclass
@@ -39,6 +38,7 @@ from tankguard.protocol.messages import (
 )
 from tankguard.protocol.robot import NUM_JOINTS
 from tankguard.recording import McapWriter
+from tankguard.services.launcher import tankguard_command
 
 __all__ = ["TICKS", "ReportFigures", "run", "write_guarded_run"]
 
@@ -145,17 +145,14 @@ def run(repeats: int = 3) -> ReportFigures:
             figures = len(report.figures)
             start = time.perf_counter()
             subprocess.run(
-                [
-                    sys.executable,
-                    "-m",
-                    "tankguard.cli",
+                tankguard_command(
                     "report",
                     str(recording),
                     "--plan",
                     str(plan_file),
                     "-o",
                     str(root / f"cli-{attempt}"),
-                ],
+                ),
                 check=True,
                 capture_output=True,
             )

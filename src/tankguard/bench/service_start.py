@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import statistics
 import subprocess
-import sys
 import tempfile
 import time
 from dataclasses import dataclass
@@ -24,6 +23,7 @@ import zenoh
 from tankguard.protocol.json_record import JsonRecord
 from tankguard.protocol.keys import DEFAULT_ROBOT_NAME, RobotKeys
 from tankguard.protocol.transport import Role, TransportConfig, free_loopback_endpoint, open_session
+from tankguard.services.launcher import tankguard_command
 
 __all__ = ["StartFigures", "run"]
 
@@ -60,7 +60,7 @@ def _await_token(
 
 
 def _spawn(*args: str) -> subprocess.Popen[bytes]:
-    return subprocess.Popen([sys.executable, "-m", "tankguard.cli", *args])
+    return subprocess.Popen(tankguard_command(*args))
 
 
 def _start_once(service: str, directory: Path, n: int) -> tuple[float, int]:

@@ -15,7 +15,6 @@ import os
 import re
 import statistics
 import subprocess
-import sys
 import tempfile
 import time
 from collections import defaultdict
@@ -30,6 +29,7 @@ from tankguard.protocol.json_record import JsonObject, JsonRecord
 from tankguard.protocol.keys import DEFAULT_ROBOT_NAME, RobotKeys
 from tankguard.protocol.messages import GripperState
 from tankguard.protocol.transport import Role, TransportConfig, free_loopback_endpoint, open_session
+from tankguard.services.launcher import tankguard_command
 
 __all__ = ["TickCost", "run"]
 
@@ -96,10 +96,11 @@ def _one_run(mode: str, ticks: int) -> dict[str, float]:
     endpoint = free_loopback_endpoint()
     keys = RobotKeys(DEFAULT_ROBOT_NAME)
     with tempfile.TemporaryDirectory() as tmp:
-        command = [
-            sys.executable, "-m", "tankguard.cli", "up", "--mode", mode, "--endpoint", endpoint,
-            "--ticks", str(_WARM_TICKS + ticks + 1000), "-o", f"{tmp}/tick.mcap",
-        ]  # fmt: skip
+        ticks_in_all = str(_WARM_TICKS + ticks + 1000)
+        command = tankguard_command(
+            "up", "--mode", mode, "--endpoint", endpoint, "--ticks", ticks_in_all,
+            "-o", f"{tmp}/tick.mcap",
+        )  # fmt: skip
         launcher = subprocess.Popen(command, stderr=subprocess.DEVNULL)
         try:
             config = TransportConfig(role=Role.CLIENT, connect=(endpoint,))

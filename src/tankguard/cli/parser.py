@@ -251,11 +251,11 @@ def _replay(args: argparse.Namespace) -> int:
 
 def _up_endpoint(args: argparse.Namespace) -> str:
     """The hub's endpoint: as given, else loopback (over TLS under the secure profile)."""
-    from tankguard.protocol.transport import DEFAULT_ENDPOINT, SECURE_ENDPOINT
+    from tankguard.protocol.transport import default_endpoint
 
     if args.endpoint is not None:
         return str(args.endpoint)
-    return SECURE_ENDPOINT if args.secure is not None else DEFAULT_ENDPOINT
+    return default_endpoint(secure=args.secure is not None)
 
 
 def _up(args: argparse.Namespace) -> int:

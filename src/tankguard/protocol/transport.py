@@ -34,6 +34,7 @@ __all__ = [
     "SecureConfig",
     "TransportConfig",
     "TypedPublisher",
+    "default_endpoint",
     "encoding_for",
     "free_loopback_endpoint",
     "open_session",
@@ -118,7 +119,7 @@ class TransportConfig:
     @property
     def default(self) -> str:
         """The endpoint when none is given: loopback, TLS under the secure profile."""
-        return DEFAULT_ENDPOINT if self.secure is None else SECURE_ENDPOINT
+        return default_endpoint(secure=self.secure is not None)
 
 
 def _json_list(items: tuple[str, ...]) -> str:
@@ -178,12 +179,18 @@ def open_session(transport: TransportConfig) -> zenoh.Session:
         raise ConfigError(f"could not open a zenoh session on {', '.join(tried)}: {exc}") from exc
 
 
-def free_loopback_endpoint() -> str:
-    """A tcp/127.0.0.1 endpoint on a port nobody listens on now (tests, benchmarks)."""
+def default_endpoint(*, secure: bool) -> str:
+    """The endpoint when none is given: loopback, over TLS in the secure profile."""
+    return SECURE_ENDPOINT if secure else DEFAULT_ENDPOINT
+
+
+def free_loopback_endpoint(*, secure: bool = False) -> str:
+    """A 127.0.0.1 endpoint (tcp/, or tls/ for the secure profile) on a port nobody listens on
+    now (tests, benchmarks)."""
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
         probe.bind(("127.0.0.1", 0))
         port = probe.getsockname()[1]
-    return f"tcp/127.0.0.1:{port}"
+    return f"{'tls' if secure else 'tcp'}/127.0.0.1:{port}"
 
 
 def encoding_for(cls: type) -> zenoh.Encoding:

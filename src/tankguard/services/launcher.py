@@ -33,7 +33,7 @@ from tankguard.protocol.transport import (
 from tankguard.services.errors import LaunchError
 from tankguard.services.runtime import await_tokens
 
-__all__ = ["ServiceSpec", "StackConfig", "cpu_plan", "main", "stack_services"]
+__all__ = ["ServiceSpec", "StackConfig", "cpu_plan", "main", "stack_services", "tankguard_command"]
 
 _START_TIMEOUT_S: Final = 60.0
 _STOP_TIMEOUT_S: Final = 10.0
@@ -77,6 +77,11 @@ class StackConfig:
     stats_file: Path | None = None
     pin: bool = True
     secure: Path | None = None
+
+
+def tankguard_command(*args: str) -> list[str]:
+    """The command line that runs `tankguard ARGS...` with this interpreter."""
+    return [sys.executable, "-m", "tankguard.cli", *args]
 
 
 def stack_services(config: StackConfig) -> tuple[ServiceSpec, ...]:
@@ -128,7 +133,7 @@ class _Stack:
 
     def start(self, spec: ServiceSpec) -> None:
         # A session of its own: Ctrl-C reaches the launcher only, which then stops in order.
-        command = [sys.executable, "-m", "tankguard.cli", *spec.args]
+        command = tankguard_command(*spec.args)
         process = subprocess.Popen(command, start_new_session=True)
         if spec.name in self.cpus:
             # Before the child has imported anything: every thread it starts inherits this.
