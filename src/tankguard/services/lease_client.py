@@ -115,9 +115,7 @@ class RobotLease:
             return
         try:
             replies = list(
-                self._session.get(
-                    self._keys.release, attachment=secret, timeout=_RELEASE_TIMEOUT_S
-                )
+                self._session.get(self._keys.release, attachment=secret, timeout=_RELEASE_TIMEOUT_S)
             )
         except zenoh.ZError:
             return  # the session is closed: the token, and with it the lease, is gone

@@ -89,9 +89,7 @@ class ServiceRuntime:
     def _on_signal(self, signum: int, frame: FrameType | None) -> None:
         self.stop.set()
 
-    def run(
-        self, loop: Callable[[], None], before_close: Callable[[], None] | None = None
-    ) -> int:
+    def run(self, loop: Callable[[], None], before_close: Callable[[], None] | None = None) -> int:
         """Run loop in a worker until it returns or a signal arrives; the exit code.
         before_close runs on a signal while the session is still open (a lease's release)."""
 
