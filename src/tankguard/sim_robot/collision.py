@@ -102,22 +102,13 @@ class CollisionThresholds:
         )
 
 
-def _contact_and_latch(
-    magnitude: Vector, lower: Vector, upper: Vector, above: npt.NDArray[np.bool_], latched: Vector
-) -> tuple[Vector, bool]:
-    """The contact flags (new array) and whether a not-yet-latched collision crossed upper;
-    latches it in place."""
-    np.greater(magnitude, lower, out=above)
-    contact = above.astype(np.float64)
-    # lower <= upper: nothing above the lower threshold, nothing above the upper one.
+def _latch(above: npt.NDArray[np.bool_], latched: Vector) -> bool:
+    """Latch the flags above in place; whether one of them was not latched yet."""
     if not np.count_nonzero(above):
-        return contact, False
-    np.greater(magnitude, upper, out=above)
-    if not np.count_nonzero(above):
-        return contact, False
+        return False
     new = bool(np.count_nonzero(latched[above] == 0.0))
     latched[above] = 1.0
-    return contact, new
+    return new
 
 
 class CollisionDetector:
@@ -126,21 +117,37 @@ class CollisionDetector:
     __slots__ = (
         "_above",
         "_above_force",
+        "_above_torque",
         "_abs_force",
         "_abs_torque",
+        "_lower",
+        "_magnitude",
+        "_thresholds",
+        "_upper",
         "cartesian_collision",
         "joint_collision",
-        "thresholds",
     )
 
     def __init__(self, thresholds: CollisionThresholds) -> None:
         self.thresholds = thresholds
         self.joint_collision = np.zeros(NUM_JOINTS)
         self.cartesian_collision = np.zeros(_CARTESIAN)
-        self._abs_torque = np.zeros(NUM_JOINTS)
-        self._abs_force = np.zeros(_CARTESIAN)
-        self._above = np.zeros(NUM_JOINTS, dtype=bool)
-        self._above_force = np.zeros(_CARTESIAN, dtype=bool)
+        self._magnitude = np.zeros(NUM_JOINTS + _CARTESIAN)
+        self._above = np.zeros(NUM_JOINTS + _CARTESIAN, dtype=bool)
+        self._abs_torque, self._abs_force = np.split(self._magnitude, [NUM_JOINTS])
+        self._above_torque, self._above_force = np.split(self._above, [NUM_JOINTS])
+
+    @property
+    def thresholds(self) -> CollisionThresholds:
+        """The thresholds in force (set_collision_behavior replaces them)."""
+        return self._thresholds
+
+    @thresholds.setter
+    def thresholds(self, thresholds: CollisionThresholds) -> None:
+        self._thresholds = thresholds
+        # The joints' torques and the wrench side by side: one comparison a tick for both.
+        self._lower = np.concatenate([thresholds.lower_torque, thresholds.lower_force])
+        self._upper = np.concatenate([thresholds.upper_torque, thresholds.upper_force])
 
     def clear(self) -> None:
         """Drop the latched collisions (automatic error recovery)."""
@@ -158,19 +165,16 @@ class CollisionDetector:
         self.joint_collision and self.cartesian_collision. "New" means a threshold crossed
         that was not latched yet.
         """
-        limits = self.thresholds
-        joint_contact, new_joint = _contact_and_latch(
-            np.abs(tau_ext, out=self._abs_torque),
-            limits.lower_torque,
-            limits.upper_torque,
-            self._above,
-            self.joint_collision,
-        )
-        cartesian_contact, new_cartesian = _contact_and_latch(
-            np.abs(f_ext, out=self._abs_force),
-            limits.lower_force,
-            limits.upper_force,
-            self._above_force,
-            self.cartesian_collision,
-        )
-        return joint_contact, cartesian_contact, new_joint, new_cartesian
+        n = NUM_JOINTS
+        magnitude, above = self._magnitude, self._above
+        np.abs(tau_ext, out=self._abs_torque)
+        np.abs(f_ext, out=self._abs_force)
+        np.greater(magnitude, self._lower, out=above)
+        contact = above.astype(np.float64)
+        # lower <= upper: nothing above the lower thresholds, nothing above the upper ones.
+        if not np.count_nonzero(above):
+            return contact[:n], contact[n:], False, False
+        np.greater(magnitude, self._upper, out=above)
+        new_joint = _latch(self._above_torque, self.joint_collision)
+        new_cartesian = _latch(self._above_force, self.cartesian_collision)
+        return contact[:n], contact[n:], new_joint, new_cartesian

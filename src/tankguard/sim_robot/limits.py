@@ -44,28 +44,27 @@ TAU_J_RANGE.setflags(write=False)
 class LimitMonitor:
     """The three limit checks of one tick, and the joints re-armed after a recovery.
 
-    A tick's q, dq and tau_J go into one buffer checked against one pair of bounds: the 1 kHz
+    A tick's q, dq and tau_J, side by side, are checked against one pair of bounds: the 1 kHz
     path pays a handful of numpy calls, and the per-joint detail only when a bound is passed.
     """
 
-    __slots__ = ("_above", "_armed", "_below", "_high", "_low", "_rearming", "_x")
+    __slots__ = ("_above", "_armed", "_below", "_high", "_low", "_rearming")
 
     def __init__(self) -> None:
         self._low = np.concatenate([Q_MIN, -DQ_MAX, -TAU_J_RANGE])
         self._high = np.concatenate([Q_MAX, DQ_MAX, TAU_J_RANGE])
-        self._x = np.zeros(3 * NUM_JOINTS)
         self._below = np.zeros(3 * NUM_JOINTS, dtype=bool)
         self._above = np.zeros(3 * NUM_JOINTS, dtype=bool)
         self._armed = np.ones(NUM_JOINTS, dtype=bool)
         self._rearming = False
 
-    def check(self, q: Vector, dq: Vector, tau_j: Vector) -> tuple[bool, bool, bool]:
-        """(position, velocity, tau_J range) violated this tick, as LIMIT_ERRORS."""
-        x, n = self._x, NUM_JOINTS
-        x[:n], x[n : 2 * n], x[2 * n :] = q, dq, tau_j
+    def check(self, measured: Vector) -> tuple[bool, bool, bool]:
+        """(position, velocity, tau_J range) violated this tick, as LIMIT_ERRORS; measured is
+        the tick's q, dq and tau_J side by side (21 numbers)."""
+        n = NUM_JOINTS
         out = np.logical_or(
-            np.less(x, self._low, out=self._below),
-            np.greater(x, self._high, out=self._above),
+            np.less(measured, self._low, out=self._below),
+            np.greater(measured, self._high, out=self._above),
             out=self._below,
         )
         if self._rearming:

@@ -91,6 +91,7 @@ from tankguard.sim_robot.mujoco_panda import (
     command_finger_width,
     finger_width,
 )
+from tankguard.sim_robot.noise_block import NoiseBlock
 from tankguard.sim_robot.observer import ExternalTorqueEstimator
 from tankguard.sim_robot.sensor_offsets import DriftingOffsets
 from tankguard.sim_robot.torque_processing import TorqueProcessor
@@ -109,6 +110,12 @@ def _frozen(array: Vector) -> Vector:
 
 _IDENTITY_16: Final = _frozen(np.eye(4).reshape(16, order="F"))
 _ZEROS_7: Final = _frozen(np.zeros(NUM_JOINTS))
+_DQ_END: Final = 2 * NUM_JOINTS  # the measured array: q, dq, then tau_J
+
+
+def _split_measured(measured: Vector) -> tuple[Vector, Vector, Vector]:
+    """q, dq and tau_J: views of a tick's measured array."""
+    return measured[:NUM_JOINTS], measured[NUM_JOINTS:_DQ_END], measured[_DQ_END:]
 
 
 @dataclass(frozen=True, slots=True)
@@ -233,11 +240,10 @@ class SimRobot:
             if mismatch.tau_j_offset
             else None
         )
-        self._noisy = (mismatch.q_noise, mismatch.dq_noise, mismatch.tau_j_noise) != (0, 0, 0)
-        self._noise = np.zeros(3 * NUM_JOINTS)
-        self._noise_std = np.repeat(
+        noise_std = np.repeat(
             [mismatch.q_noise, mismatch.dq_noise, mismatch.tau_j_noise], NUM_JOINTS
         )
+        self._noise = NoiseBlock(self._rng, noise_std) if noise_std.any() else None
         # Row 0: the robot's compensation at the measured dq; row 1: the plant's friction at the
         # true dq. Both are evaluated at the end of a tick and act over the next one.
         self._friction = (
@@ -293,17 +299,18 @@ class SimRobot:
     def _measure_first_state(self) -> None:
         """The state before the first tick: measured, estimated, the observer started."""
         self._seq = 0
-        q, dq = self._measure_motion()
+        # Before the first tick the robot was holding itself at its true pose: the link felt
+        # the gravity of the robot's model there.
+        self._tau_link[:] = self.model.gravity_torque(self._q_true)
+        measured = self._measure()
+        q, dq, tau_j = _split_measured(measured)
         self.model.update(q, dq)
-        # Before the first tick the robot was holding itself: the link felt its gravity model.
-        self._tau_link[:] = self.model.gravity
-        tau_j = self._measure_torque()
         self._observer.start(self.model.mass, self.model.bias, dq)
         self._q_meas = q
         self._dq_meas = dq
         self._tau_j = tau_j
         self._update_friction()
-        self._state = self._make_state(q, dq, tau_j, np.zeros(NUM_JOINTS), self._observer.filtered)
+        self._state = self._make_state(measured, np.zeros(NUM_JOINTS), self._observer.filtered)
 
     # ------------------------------------------------------------------ properties
 
@@ -533,8 +540,8 @@ class SimRobot:
         self._seq += 1
         if self._human is not None:
             self._human_truth = self._human.after_step(self._seq)
-        q, dq = self._measure_motion()
-        tau_j = self._measure_torque()
+        measured = self._measure()
+        q, dq, tau_j = _split_measured(measured)
         dtau_j = (tau_j - self._tau_j) * (1.0 / _DT)
         model.update(q, dq)
         tau_ext = self._observer.update(tau_j, dq, model.mass, model.bias)
@@ -542,7 +549,7 @@ class SimRobot:
         self._dq_meas = dq
         self._tau_j = tau_j
         self._update_friction()
-        state = self._make_state(q, dq, tau_j, dtau_j, tau_ext)
+        state = self._make_state(measured, dtau_j, tau_ext)
         self._state = state
         if error is not None:
             error.state = state
@@ -616,26 +623,26 @@ class SimRobot:
         if self._holding:
             tau += self._stop_stiffness * (self._hold_q - self._q_meas)
 
-    def _measure_motion(self) -> tuple[Vector, Vector]:
-        if not self._noisy:
-            return self._q_true.copy(), self._dq_true.copy()
-        noise = self._rng.standard_normal(out=self._noise)
-        noise *= self._noise_std
-        return self._q_true + noise[:NUM_JOINTS], self._dq_true + noise[NUM_JOINTS : 2 * NUM_JOINTS]
-
-    def _measure_torque(self) -> Vector:
-        tau_j = (
-            self._tau_link + self._noise[2 * NUM_JOINTS :] if self._noisy else self._tau_link.copy()
-        )
+    def _measure(self) -> Vector:
+        """This tick's measured q, dq and tau_J in one new read-only array of 21 (the state's
+        arrays are views of it, shared by the fields that repeat them)."""
+        n = NUM_JOINTS
+        measured = np.empty(3 * n)
+        measured[:n] = self._q_true
+        measured[n:_DQ_END] = self._dq_true
+        measured[_DQ_END:] = self._tau_link
+        if self._noise is not None:
+            measured += self._noise.row()
         if self._offsets is not None:
-            tau_j += self._offsets.advance()
-        return tau_j
+            measured[_DQ_END:] += self._offsets.advance()
+        measured.flags.writeable = False
+        return measured
 
-    def _make_state(
-        self, q: Vector, dq: Vector, tau_j: Vector, dtau_j: Vector, tau_ext: Vector
-    ) -> RobotState:
-        """The state from the measurements and the estimate; runs the detector and the limit
-        checks (sim_robot.limits), whose new violations end in the same reflex."""
+    def _make_state(self, measured: Vector, dtau_j: Vector, tau_ext: Vector) -> RobotState:
+        """The state from the measurements (q, dq and tau_J side by side) and the estimate;
+        runs the detector and the limit checks (sim_robot.limits), whose new violations end
+        in the same reflex."""
+        q, dq, tau_j = _split_measured(measured)
         model = self.model
         # O_F_ext_hat_K by damped least squares of J^T F = tau_ext, with a 6x6 Cholesky solve.
         jacobian = model.jacobian
@@ -655,7 +662,7 @@ class SimRobot:
                 joint_reflex=self._errors.joint_reflex or new_joint,
                 cartesian_reflex=self._errors.cartesian_reflex or new_cartesian,
             )
-        violated = self._limits.check(q, dq, tau_j)
+        violated = self._limits.check(measured)
         if any(violated):
             new = {name: True for name, hit in zip(LIMIT_ERRORS, violated, strict=True) if hit}
             if any(not getattr(self._errors, name) for name in new):
@@ -663,6 +670,7 @@ class SimRobot:
         self._pose_rotation[:] = rotation
         self._pose_position[:] = model.tcp_position
         o_t_ee = self._pose_flat.copy()
+        o_t_ee.flags.writeable = False  # shared with o_t_ee_d, as q with q_d and theta
         moving = self._mode is RobotMode.MOVE
         # libfranka reports 0 when no control loop runs.
         rate = self._window_count / self._window_size if moving and self._window_size else 0.0
@@ -670,19 +678,19 @@ class SimRobot:
             seq=self._seq,
             time=self._seq * CONTROL_PERIOD_NS,
             o_t_ee=o_t_ee,
-            o_t_ee_d=o_t_ee.copy(),
+            o_t_ee_d=o_t_ee,
             f_t_ee=self._f_t_ee,
             ee_t_k=_IDENTITY_16,
             m_ee=self._m_ee,
             m_load=self._m_load,
             m_total=self._m_ee + self._m_load,
             q=q,
-            q_d=q.copy(),
+            q_d=q,
             dq=dq,
             dq_d=_ZEROS_7,
             ddq_d=_ZEROS_7,
-            theta=q.copy(),
-            dtheta=dq.copy(),
+            theta=q,
+            dtheta=dq,
             tau_j=tau_j,
             tau_j_d=self._processor.last.copy() if moving else np.zeros(NUM_JOINTS),
             dtau_j=dtau_j,

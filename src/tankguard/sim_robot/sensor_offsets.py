@@ -16,6 +16,7 @@ from typing import Final
 import numpy as np
 
 from tankguard.protocol.robot import NUM_JOINTS, Vector
+from tankguard.sim_robot.noise_block import NoiseBlock
 
 __all__ = ["DriftingOffsets"]
 
@@ -25,22 +26,20 @@ _STREAM: Final = 2  # beside the robot seed's links (1) and the run seed's noise
 class DriftingOffsets:
     """Per-joint offsets [N m]: values() now, advance() by one tick."""
 
-    __slots__ = ("_decay", "_innovation", "_rng", "_step", "values")
+    __slots__ = ("_decay", "_innovations", "values")
 
     def __init__(
         self, sigma: float, time_constant: float, robot_seed: int, run_seed: int, dt: float
     ) -> None:
-        self._rng = np.random.default_rng([robot_seed, run_seed, _STREAM])
-        self.values: Vector = sigma * self._rng.standard_normal(NUM_JOINTS)
+        rng = np.random.default_rng([robot_seed, run_seed, _STREAM])
+        self.values: Vector = sigma * rng.standard_normal(NUM_JOINTS)
         """The offsets this tick [N m]."""
         self._decay = math.exp(-dt / time_constant)
-        self._step = sigma * math.sqrt(1.0 - self._decay**2)
-        self._innovation = np.zeros(NUM_JOINTS)
+        step = sigma * math.sqrt(1.0 - self._decay**2)
+        self._innovations = NoiseBlock(rng, np.full(NUM_JOINTS, step))
 
     def advance(self) -> Vector:
         """The next tick's offsets (updated in place and returned)."""
-        innovation = self._rng.standard_normal(out=self._innovation)
-        innovation *= self._step
         self.values *= self._decay
-        self.values += innovation
+        self.values += self._innovations.row()
         return self.values
