@@ -13,7 +13,7 @@ import pytest
 from tankguard.backends.kind import BackendKind
 from tankguard.cli.parser import main
 from tankguard.services import robot_server
-from tankguard.services.launcher import cpu_plan
+from tankguard.services.launcher import UNPINNED_POLL_US, StackConfig, cpu_plan, stack_services
 from tests.support.stack import tankguard_command
 
 # The services' heavy dependencies: building the parser (and any `--help`) loads none of them.
@@ -75,6 +75,29 @@ def test_the_loop_shares_one_cpu_and_the_recorder_gets_the_rest() -> None:
     assert plan["robot-server"] == plan["controller"] == {0}
     assert plan["recorder"] == {1, 2}
     assert cpu_plan(names, {3}) == {}
+
+
+@pytest.mark.parametrize(
+    ("mode", "pin", "polls"),
+    [("realtime", False, True), ("realtime", True, False), ("lockstep", False, False)],
+)
+def test_only_an_unpinned_real_time_controller_polls_for_its_states(
+    mode: str, pin: bool, polls: bool
+) -> None:
+    # Pinned, the controller's CPU is the robot-server's: polling would take it from the robot.
+    specs = {spec.name: spec.args for spec in stack_services(StackConfig(mode=mode, pin=pin))}
+    assert ("--poll-us" in specs["controller"]) is polls
+    if polls:
+        poll = specs["controller"][specs["controller"].index("--poll-us") + 1]
+        assert int(poll) == UNPINNED_POLL_US > 1000  # longer than a period: never idle
+
+
+@pytest.mark.parametrize("poll", ["-1", "10001"])
+def test_a_poll_outside_its_range_is_named(poll: str) -> None:
+    result = _run("controller", "--poll-us", poll)
+    assert result.returncode == 1
+    assert "controller.poll_us must be an int in [0, 10000]" in result.stderr
+    assert "Traceback" not in result.stderr
 
 
 @pytest.mark.parametrize("command", ["controller", "recorder"])

@@ -203,7 +203,12 @@ def _controller(args: argparse.Namespace) -> int:
         controller.ControllerConfig,
         args,
         "controller",
-        {"robot_name": args.robot_name, "law": args.law, "plan": args.plan},
+        {
+            "robot_name": args.robot_name,
+            "law": args.law,
+            "plan": args.plan,
+            "poll_us": args.poll_us,
+        },
         nested=set(),
     )
     config = construct(
@@ -299,6 +304,11 @@ def build_parser() -> argparse.ArgumentParser:
     _add_common(p)
     p.add_argument("--law", choices=[name.value for name in LawName])
     p.add_argument("--plan", type=Path, help="the plan law's plan file (default: the cached one)")
+    p.add_argument(
+        "--poll-us",
+        type=int,
+        help="poll this long for each state before blocking (real time on a CPU of its own)",
+    )
     p.set_defaults(run=_controller)
 
     p = sub.add_parser("recorder", help="record tankguard/** to MCAP")

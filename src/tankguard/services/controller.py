@@ -11,6 +11,7 @@ releases it when it stops; every command and query carries it.
 from __future__ import annotations
 
 import sys
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Final
@@ -31,7 +32,7 @@ from tankguard.protocol.messages import (
     TorqueCommand,
 )
 from tankguard.protocol.transport import TransportConfig, TypedPublisher
-from tankguard.protocol.validation import path, reraised, string
+from tankguard.protocol.validation import integer, path, reraised, string
 from tankguard.services.errors import ServiceConfigError, ServiceError
 from tankguard.services.gripper_client import GripperClient
 from tankguard.services.lease_client import RobotLease
@@ -41,18 +42,24 @@ __all__ = ["ControllerConfig", "main", "run_controller"]
 
 SERVICE = "controller"
 _QUERY_TIMEOUT_S: Final = 10.0
+_MAX_POLL_US: Final = 10_000  # ten periods: past that the robot is not ticking at 1 kHz
 
 
 @dataclass(frozen=True)
 class ControllerConfig:
     """robot_name: the robot's name in the key space; law: the control law to run (a LawName);
-    task, plan, budget: the files it needs (see control.laws.LawFiles)."""
+    task, plan, budget: the files it needs (see control.laws.LawFiles); poll_us: how long the
+    loop polls for the next state before it blocks for it [us]. 0 (the default) blocks at once,
+    right when the controller shares its CPU with the robot-server (lock-step, `tankguard up`
+    pinned). In real time on a CPU of its own, polling keeps that CPU awake: a virtual CPU that
+    went idle takes hundreds of microseconds to wake for the state (see the README's Figures)."""
 
     robot_name: str = DEFAULT_ROBOT_NAME
     law: LawName = LawName.HOLD
     task: Path | None = None
     plan: Path | None = None
     budget: Path | None = None
+    poll_us: int = 0
     transport: TransportConfig = field(default_factory=TransportConfig)
 
     def __post_init__(self) -> None:
@@ -64,6 +71,7 @@ class ControllerConfig:
             ) from None
         with reraised(ServiceConfigError.from_validation):
             string("controller.robot_name", self.robot_name)
+            integer("controller.poll_us", self.poll_us, minimum=0, maximum=_MAX_POLL_US)
             for name in ("task", "plan", "budget"):
                 if getattr(self, name) is not None:
                     object.__setattr__(self, name, path(f"controller.{name}", getattr(self, name)))
@@ -74,10 +82,20 @@ class ControllerConfig:
         return LawFiles(task=self.task, plan=self.plan, budget=self.budget)
 
 
-def _latest(subscriber: zenoh.Subscriber[zenoh.Handler[zenoh.Sample]]) -> zenoh.Sample:
-    """Block for a state, then skip any backlog: a late controller answers the newest tick."""
-    sample = subscriber.handler.recv()
-    while (newer := subscriber.handler.try_recv()) is not None:
+def _latest(
+    subscriber: zenoh.Subscriber[zenoh.Handler[zenoh.Sample]], poll_ns: int
+) -> zenoh.Sample:
+    """The next state: polled for up to poll_ns, then blocked for; then skip any backlog, as
+    a late controller answers the newest tick."""
+    handler = subscriber.handler
+    sample = handler.try_recv()
+    if sample is None and poll_ns:
+        give_up = time.perf_counter_ns() + poll_ns
+        while (sample := handler.try_recv()) is None and time.perf_counter_ns() < give_up:
+            pass
+    if sample is None:
+        sample = handler.recv()
+    while (newer := handler.try_recv()) is not None:
         sample = newer
     return sample
 
@@ -96,9 +114,10 @@ def run_controller(
     law: ControlLaw,
     lease: RobotLease,
     states: zenoh.Subscriber[zenoh.Handler[zenoh.Sample]],
+    poll_us: int = 0,
 ) -> None:
     """The loop: answer every state (on the subscriber declared before the claim, so that the
-    state a new lease gets is not missed) until the runtime stops."""
+    state a new lease gets is not missed) until the runtime stops; poll_us as ControllerConfig."""
     keys = runtime.keys
     commands = TypedPublisher(
         runtime.session, keys.command, TorqueCommand, realtime=True, attachment=lease.attachment
@@ -113,7 +132,7 @@ def run_controller(
     runtime.announce_alive()
     warned_mode: int | None = None
     while not runtime.stop.is_set():
-        sample = _latest(states)
+        sample = _latest(states, poll_us * 1000)
         try:
             state = decode(sample.payload.to_bytes(), RobotState)
         except DecodeError as exc:
@@ -150,5 +169,6 @@ def main(config: ControllerConfig) -> int:
         states = runtime.session.declare_subscriber(keys.state, zenoh.handlers.FifoChannel(256))
         with RobotLease(runtime.session, keys, SERVICE) as lease:
             return runtime.run(
-                lambda: run_controller(runtime, law, lease, states), before_close=lease.release
+                lambda: run_controller(runtime, law, lease, states, config.poll_us),
+                before_close=lease.release,
             )

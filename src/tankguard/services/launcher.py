@@ -37,6 +37,9 @@ __all__ = ["ServiceSpec", "StackConfig", "cpu_plan", "main", "stack_services", "
 
 _START_TIMEOUT_S: Final = 60.0
 _STOP_TIMEOUT_S: Final = 10.0
+UNPINNED_POLL_US: Final = 2000
+"""The controller's poll for each state in real time on CPUs of its own (ControllerConfig.poll_us):
+longer than a period, so that its CPU never idles between two states."""
 
 
 @dataclass(frozen=True)
@@ -56,6 +59,7 @@ class StackConfig:
     pin: put the robot-server and the controller on one CPU and the recorder on the others.
         On the 2-core VMs this was measured on, a wake-up across cores cost ~150-200 us of
         round trip against ~45 us within one, and the two ends of the loop never run at once.
+        Unpinned in real time, the controller polls for its states (UNPINNED_POLL_US).
     config_file: a TOML file handed to every service (its [robot_server], [controller] and
     [recorder] tables).
     robot, robot_ip, mode: the robot-server's --robot, --robot-ip and --mode; None leaves
@@ -105,11 +109,14 @@ def stack_services(config: StackConfig) -> tuple[ServiceSpec, ...]:
     if config.stats_file is not None:
         server += ["--stats", str(config.stats_file)]
     client = (*common, "--connect", config.endpoint)
+    controller = [*client]
+    if config.mode == "realtime" and not config.pin and len(os.sched_getaffinity(0)) > 1:
+        controller += ["--poll-us", str(UNPINNED_POLL_US)]
     record = ["--output", str(config.output), *(["--overwrite"] if config.overwrite else [])]
     return (
         ServiceSpec("robot-server", ("robot-server", *server)),
         ServiceSpec("recorder", ("recorder", *client, *record)),
-        ServiceSpec("controller", ("controller", *client)),
+        ServiceSpec("controller", ("controller", *controller)),
     )
 
 
