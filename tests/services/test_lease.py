@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -124,12 +125,14 @@ def test_a_released_robot_stops_safely_and_the_next_holder_gets_a_fresh_motion(
         token.undeclare()
 
 
-def _killed_controller_reflex(endpoint: str, mode: str) -> None:
+def _killed_controller_reflex(endpoint: str, mode: str, stats_file: Path) -> None:
     """A real controller holds the robot and is SIGKILLed: the robot stops in a reflex, the
-    lease is free, and only the next holder can recover."""
+    lease is free, and only the next holder can recover; the robot counts the reflex."""
     with (
         service(
-            "robot-server", "--listen", endpoint, "--mode", mode, "--await", "controller"
+            "robot-server",
+            *("--listen", endpoint, "--mode", mode, "--await", "controller"),
+            *("--stats", str(stats_file)),
         ) as server,
         client(endpoint) as session,
     ):
@@ -157,6 +160,10 @@ def _killed_controller_reflex(endpoint: str, mode: str) -> None:
             state = _drive(states, commands, lease.attachment)
             assert state.mode is RobotMode.MOVE
             assert not state.current_errors.any()
+    reflexes = json.loads(stats_file.read_text())["reflexes"]
+    # Lock-step: the kill's reflex alone. In real time a stall of this host may have cost the
+    # killed controller 20 commands in a row before: a reflex more.
+    assert reflexes == 1 if mode == "lockstep" else reflexes in (1, 2)
 
 
 def _drive(
@@ -183,12 +190,16 @@ def _drive(
     return state
 
 
-def test_a_killed_controller_ends_in_a_reflex_and_frees_the_robot_lockstep(endpoint: str) -> None:
-    _killed_controller_reflex(endpoint, "lockstep")
+def test_a_killed_controller_ends_in_a_reflex_and_frees_the_robot_lockstep(
+    endpoint: str, tmp_path: Path
+) -> None:
+    _killed_controller_reflex(endpoint, "lockstep", tmp_path / "stats.json")
 
 
-def test_a_killed_controller_ends_in_a_reflex_and_frees_the_robot_realtime(endpoint: str) -> None:
-    _killed_controller_reflex(endpoint, "realtime")
+def test_a_killed_controller_ends_in_a_reflex_and_frees_the_robot_realtime(
+    endpoint: str, tmp_path: Path
+) -> None:
+    _killed_controller_reflex(endpoint, "realtime", tmp_path / "stats.json")
 
 
 @pytest.mark.slow

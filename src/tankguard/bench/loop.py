@@ -6,7 +6,10 @@
   trip from publishing a state to receiving its command.
 - realtime_on_time_fraction: the same stack in real-time mode (1 ms wall-clock period): the
   fraction of ticks whose command arrived before the next tick; realtime_slips: the ticks whose
-  deadline the robot moved after a stall of its own (each still gave half a period).
+  deadline the robot moved after a stall of its own (each still gave half a period);
+  realtime_reflexes: the motions the robot ended by a reflex (lost commands, for the hold law).
+- unpinned_realtime_*: the same real-time run with no CPU pinned, as containers run it: the
+  controller then polls for its states (launcher.UNPINNED_POLL_US).
 - secure_lockstep_ticks_per_s, secure_rtt_p50_us, secure_rtt_p99_us: the lock-step stack again
   in the secure profile (mutual TLS on every link, the hub's access control), its runs
   alternating with the plain ones so that both see the same machine.
@@ -80,6 +83,11 @@ class LoopFigures(JsonRecord):
     realtime_ticks: int | float
     realtime_overruns: int | float
     realtime_slips: int | float
+    realtime_reflexes: int | float
+    unpinned_realtime_on_time_fraction: float
+    unpinned_realtime_late_commands: int | float
+    unpinned_realtime_slips: int | float
+    unpinned_realtime_reflexes: int | float
     sleep_loop_on_time_fraction: float
     rtt_p50_us: float
     rtt_p99_us: float
@@ -90,9 +98,11 @@ class LoopFigures(JsonRecord):
     lockstep_ticks: int
 
 
-def stack_stats(mode: str, ticks: int, secure: Path | None = None) -> JsonObject:
+def stack_stats(
+    mode: str, ticks: int, secure: Path | None = None, *, pin: bool = True
+) -> JsonObject:
     """Run the three-process stack for ticks (in the secure profile with the certificates in
-    secure) and return the robot-server's timing figures."""
+    secure; pin as StackConfig) and return the robot-server's timing figures."""
     with tempfile.TemporaryDirectory() as tmp:
         stats = Path(tmp) / "stats.json"
         config = launcher.StackConfig(
@@ -102,6 +112,7 @@ def stack_stats(mode: str, ticks: int, secure: Path | None = None) -> JsonObject
             endpoint=free_loopback_endpoint(secure=secure is not None),
             stats_file=stats,
             secure=secure,
+            pin=pin,
         )
         code = launcher.main(config)
         if code != 0:
@@ -128,6 +139,7 @@ def run(realtime_seconds: float = 60.0, lockstep_ticks: int = 10_000) -> LoopFig
             lockstep.append(stack_stats("lockstep", lockstep_ticks))
             secure.append(stack_stats("lockstep", lockstep_ticks, Path(certs)))
     realtime = stack_stats("realtime", int(realtime_seconds * 1000))
+    unpinned = stack_stats("realtime", int(realtime_seconds * 1000), pin=False)
 
     def median(key: str, runs: list[JsonObject] = lockstep) -> float:
         return round(statistics.median(_figure(r, key) for r in runs), 1)
@@ -139,6 +151,11 @@ def run(realtime_seconds: float = 60.0, lockstep_ticks: int = 10_000) -> LoopFig
         realtime_ticks=_figure(realtime, "ticks"),
         realtime_overruns=_figure(realtime, "overruns"),
         realtime_slips=_figure(realtime, "slips"),
+        realtime_reflexes=_figure(realtime, "reflexes"),
+        unpinned_realtime_on_time_fraction=_figure(unpinned, "on_time_fraction"),
+        unpinned_realtime_late_commands=_figure(unpinned, "late_commands"),
+        unpinned_realtime_slips=_figure(unpinned, "slips"),
+        unpinned_realtime_reflexes=_figure(unpinned, "reflexes"),
         sleep_loop_on_time_fraction=sleep_loop_on_time_fraction(),
         rtt_p50_us=median("rtt_p50_us"),
         rtt_p99_us=median("rtt_p99_us"),

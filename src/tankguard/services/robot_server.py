@@ -45,6 +45,7 @@ from tankguard.protocol.messages import (
     CommandError,
     LeaseReply,
     LeaseRequest,
+    RobotMode,
     RobotState,
     SimGroundTruth,
     SimHumanTruth,
@@ -192,7 +193,16 @@ class _Stats:
         self.overruns = 0
         self.slips = 0  # ticks whose deadline the robot moved because its own tick ran late
         self.slip_ns = 0
+        self.reflexes = 0  # motions ended by the robot's reflex (a collision, lost commands...)
+        self._mode: int = RobotMode.IDLE
         self.started_ns = time.perf_counter_ns()
+
+    def saw(self, state: RobotState) -> None:
+        """Count a reflex when the robot enters it."""
+        mode = state.robot_mode
+        if mode != self._mode:
+            self.reflexes += mode == RobotMode.REFLEX
+            self._mode = mode
 
     @property
     def late(self) -> int:
@@ -211,6 +221,7 @@ class _Stats:
             "overruns": self.overruns,
             "slips": self.slips,
             "slip_ms": self.slip_ns / 1e6,
+            "reflexes": self.reflexes,
             "unowned_ticks": self.unowned,
             "rtt_p50_us": float(np.percentile(rtt, 50)) if rtt is not None else None,
             "rtt_p99_us": float(np.percentile(rtt, 99)) if rtt is not None else None,
@@ -401,6 +412,7 @@ class RobotServer:
                 self._gripper.on_tick(state.seq, state.time)
         if refusal is not None:
             self._refuse(state.seq - 1, refusal.error, refusal.detail)
+        self.stats.saw(state)
         self._publish(state)
         return state
 
