@@ -10,6 +10,7 @@ releases it when it stops; every command and query carries it.
 
 from __future__ import annotations
 
+import os
 import sys
 import time
 from dataclasses import dataclass, field
@@ -91,8 +92,9 @@ def _latest(
     sample = handler.try_recv()
     if sample is None and poll_ns:
         give_up = time.perf_counter_ns() + poll_ns
+        # Yielding, so that whatever else runs on this CPU (zenoh's threads, the recorder) does.
         while (sample := handler.try_recv()) is None and time.perf_counter_ns() < give_up:
-            pass
+            os.sched_yield()
     if sample is None:
         sample = handler.recv()
     while (newer := handler.try_recv()) is not None:
