@@ -77,8 +77,9 @@ def _assert_same(ours: object, theirs: object) -> None:
             assert a == b, f.name
 
 
-def test_every_type_without_strings_has_a_fast_path() -> None:
+def test_every_type_without_strings_or_sequences_has_a_fast_path() -> None:
     assert set(_FIXED_CLASSES) == set(codec.MESSAGE_CLASSES) - {
+        messages.Bundle,
         messages.CommandError,
         messages.LeaseReply,
         messages.LeaseRequest,

@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import signal
 import subprocess
+import time
 from pathlib import Path
 
 import numpy as np
@@ -15,14 +16,22 @@ from mcap_ros2.decoder import DecoderFactory
 from rosbags.highlevel import AnyReader
 
 from tankguard.control.joint_impedance import HoldPose
-from tankguard.protocol.codec import decode
-from tankguard.protocol.messages import RobotState, TorqueCommand
-from tankguard.protocol.transport import free_loopback_endpoint
+from tankguard.protocol.bundles import bundle
+from tankguard.protocol.codec import decode, encode, typename_of
+from tankguard.protocol.messages import Bundle, RobotState, SimGroundTruth, TorqueCommand
+from tankguard.protocol.transport import (
+    Role,
+    TransportConfig,
+    encoding_for,
+    free_loopback_endpoint,
+    open_session,
+)
 from tankguard.recording import read_messages
 from tankguard.services import launcher
+from tankguard.services.runtime import await_tokens
 from tankguard.sim_robot.config import SimConfig
 from tankguard.sim_robot.robot import SimRobot
-from tests.support.stack import client, receive, service, tankguard_command
+from tests.support.stack import WAIT_S, client, receive, service, stop, tankguard_command
 
 # Every test runs the three services as processes for seconds of robot time.
 pytestmark = pytest.mark.slow
@@ -30,6 +39,7 @@ pytestmark = pytest.mark.slow
 TICKS = 2000
 STATE_TOPIC = "tankguard/panda/state"
 COMMAND_TOPIC = "tankguard/panda/command"
+TRUTH_TOPIC = "tankguard/panda/sim/ground_truth"
 
 
 @pytest.fixture(scope="module")
@@ -59,6 +69,57 @@ def test_mcap_ros2_decodes_every_state_and_command(recording: Path) -> None:
             assert decoded.seq == counts[channel.topic]
             counts[channel.topic] += 1
     assert counts == {STATE_TOPIC: TICKS, COMMAND_TOPIC: TICKS}
+
+
+def test_the_sims_truth_sent_in_bundles_is_recorded_one_message_a_tick(recording: Path) -> None:
+    truth = list(read_messages(recording, [TRUTH_TOPIC]))
+    states = list(read_messages(recording, [STATE_TOPIC]))
+    assert [decode(m.payload, SimGroundTruth).seq for m in truth] == [
+        decode(m.payload, RobotState).seq for m in states
+    ]
+    # Each at the time the robot made it, not the time its bundle arrived.
+    times = [m.log_time_ns for m in truth]
+    assert times == sorted(times)
+    assert len(set(times)) == len(times)
+
+
+def test_a_malformed_bundle_is_named_and_counted_and_the_recorder_goes_on(
+    tmp_path: Path, endpoint: str
+) -> None:
+    output = tmp_path / "bundles.mcap"
+    good = bundle(typename_of(SimGroundTruth), [5, 6], [encode(_truth(5)), encode(_truth(6))])
+    bad = Bundle(good.type_name, good.log_times, good.sizes, good.payloads[:-3])
+    hub = open_session(TransportConfig(role=Role.HUB, listen=(endpoint,)))
+    recorder = subprocess.Popen(
+        tankguard_command("recorder", "--connect", endpoint, "-o", str(output)),
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        with hub as session:
+            deadline = time.monotonic() + WAIT_S
+            alive = "tankguard/panda/alive"
+            assert not await_tokens(
+                session, alive, {"recorder"}, lambda: time.monotonic() < deadline
+            )
+            publisher = session.declare_publisher(TRUTH_TOPIC, encoding=encoding_for(Bundle))
+            publisher.put(encode(bad))
+            publisher.put(encode(good))
+            time.sleep(0.5)  # delivered: the recorder has no acknowledgement to wait for
+    finally:
+        stop(recorder)
+    err = recorder.stderr.read() if recorder.stderr is not None else ""
+    assert f"not recording {TRUTH_TOPIC}: BundleError: the sizes add up to" in err
+    assert f"1 message(s) on {TRUTH_TOPIC} not recorded" in err
+    recorded = list(read_messages(output, [TRUTH_TOPIC]))
+    assert [(m.log_time_ns, decode(m.payload, SimGroundTruth).seq) for m in recorded] == [
+        (5, 5),
+        (6, 6),
+    ]
+
+
+def _truth(seq: int) -> SimGroundTruth:
+    return SimGroundTruth(seq, seq * 1_000_000, np.zeros(7), np.zeros(3), 0)
 
 
 def test_the_hold_keeps_the_tcp_within_a_millimetre(recording: Path) -> None:

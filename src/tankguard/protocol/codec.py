@@ -54,6 +54,7 @@ MESSAGE_CLASSES: Final[tuple[type, ...]] = (
     messages.SimHumanTruth,
     messages.TankState,
     messages.SafetyEvent,
+    messages.Bundle,
 )
 
 M = TypeVar("M")

@@ -18,6 +18,7 @@ from tankguard.protocol.robot import GRIPPER_DEFAULT_EPSILON, NUM_JOINTS, Vector
 
 __all__ = [
     "ERROR_NAMES",
+    "Bundle",
     "CollisionBehavior",
     "CommandError",
     "Errors",
@@ -351,3 +352,15 @@ class SafetyEvent:
     kinetic_energy: float
     plan_hash: str
     task_hash: str
+
+
+@dataclass(slots=True)
+class Bundle:
+    """Messages of one key sent together; see Bundle.msg and protocol.bundles."""
+
+    __msgtype__: ClassVar[str] = "tankguard_msgs/msg/Bundle"
+
+    type_name: str
+    log_times: npt.NDArray[np.int64]
+    sizes: npt.NDArray[np.uint32]
+    payloads: npt.NDArray[np.uint8]

@@ -40,7 +40,7 @@ class RecordedMessage(NamedTuple):
 
     topic: the channel's topic (the zenoh key expression).
     typename: the ROS 2 type name of its schema ('' for a schemaless channel).
-    log_time_ns: [ns] receive time.
+    log_time_ns: [ns] receive time (a bundled message's: when it was made).
     payload: the CDR bytes, as received.
     """
 

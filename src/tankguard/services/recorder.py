@@ -1,8 +1,9 @@
 """The recorder service: every message under tankguard/** into one MCAP file, bytes unchanged.
 
 The type of each sample comes from its encoding ("application/cdr;<type name>"), so the recorder
-needs no table of keys. A sample that does not name a tankguard type is counted and reported,
-never silently dropped. A timer flushes the open chunk so that a SIGKILL loses at most 100 ms.
+needs no table of keys; a Bundle is written as the messages it carries, on its key. A sample
+that does not name a tankguard type, or a malformed one, is counted and reported, never
+silently dropped. A timer flushes the open chunk so that a SIGKILL loses at most 100 ms.
 """
 
 from __future__ import annotations
@@ -17,7 +18,11 @@ from typing import Final
 
 import zenoh
 
+from tankguard.protocol.bundles import unbundle
+from tankguard.protocol.codec import decode, typename_of
+from tankguard.protocol.errors import DecodeError
 from tankguard.protocol.keys import ALL, DEFAULT_ROBOT_NAME
+from tankguard.protocol.messages import Bundle
 from tankguard.protocol.transport import TransportConfig, typename_from_encoding
 from tankguard.protocol.validation import boolean, path, reraised, string
 from tankguard.recording import (
@@ -35,6 +40,7 @@ __all__ = ["RecorderConfig", "main", "run_recorder"]
 SERVICE = "recorder"
 _FLUSH_PERIOD_S: Final = DURABILITY_NS / 4e9  # well inside the writer's flush budget
 _QUEUE: Final = 1 << 16  # zenoh's FIFO; when full it pushes back rather than drop
+_BUNDLE: Final = typename_of(Bundle)
 
 
 @dataclass(frozen=True)
@@ -77,6 +83,13 @@ def run_recorder(runtime: ServiceRuntime, sink: RecordingSink, key: str) -> None
             print(f"{SERVICE}: {n} message(s) on {topic} not recorded", file=sys.stderr)
 
 
+def _write_bundle(sink: RecordingSink, topic: str, payload: bytes) -> None:
+    """Each message of a Bundle on its key, at its own log time (DecodeError if malformed)."""
+    message = decode(payload, Bundle)
+    for log_time, data in unbundle(message):
+        sink.write(topic, message.type_name, data, log_time)
+
+
 def _record_until_closed(
     receive: Callable[[], zenoh.Sample], sink: RecordingSink, skipped: dict[str, int]
 ) -> None:
@@ -87,11 +100,18 @@ def _record_until_closed(
         try:
             if typename is None:
                 raise UnknownTypeError(f"encoding {sample.encoding} names no CDR type")
-            sink.write(topic, typename, sample.payload.to_bytes(), time.time_ns())
-        except UnknownTypeError as exc:
+            if typename == _BUNDLE:
+                _write_bundle(sink, topic, sample.payload.to_bytes())
+            else:
+                sink.write(topic, typename, sample.payload.to_bytes(), time.time_ns())
+        except (UnknownTypeError, DecodeError) as exc:
             skipped[topic] = skipped.get(topic, 0) + 1
             if skipped[topic] == 1:  # every one is counted; the first of a topic is told
-                print(f"{SERVICE}: not recording {topic}: {exc}", file=sys.stderr, flush=True)
+                print(
+                    f"{SERVICE}: not recording {topic}: {type(exc).__name__}: {exc}",
+                    file=sys.stderr,
+                    flush=True,
+                )
 
 
 def main(config: RecorderConfig) -> int:

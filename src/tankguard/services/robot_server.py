@@ -37,6 +37,7 @@ from tankguard.backends.fci.config import FciConfig
 from tankguard.backends.kind import BackendKind
 from tankguard.backends.seam import GroundTruthSource, RobotBackend, RobotClock
 from tankguard.backends.sim import SimBackend
+from tankguard.protocol.bundled_publisher import BundledPublisher
 from tankguard.protocol.codec import decode, typename_of
 from tankguard.protocol.errors import ConfigError, DecodeError
 from tankguard.protocol.keys import DEFAULT_ROBOT_NAME, validate_robot_name
@@ -86,6 +87,7 @@ SERVICE = "robot-server"
 _TORQUE_COMMAND: Final = typename_of(TorqueCommand)
 _IDLE_NOTICE_TICKS: Final = 5000  # robot ticks (5 s) without a command on time: say so
 _GRIPPER_STATE_EVERY: Final = 10  # ticks: GripperState at 100 Hz
+_TRUTH_BUNDLE: Final = 10  # ticks of the sim's truth per Bundle: the recorder's lag, 10 ms
 # How often a clocked loop looks for its command: a fraction of its deadline, and a sleep,
 # not a spin, for the controller may share this CPU (see sleep_until).
 _COMMAND_POLL_NS: Final = 20_000
@@ -248,22 +250,21 @@ class RobotServer:
         self._commands = session.declare_subscriber(keys.command, zenoh.handlers.FifoChannel(4096))
         self._states = TypedPublisher(session, keys.state, RobotState, realtime=True)
         self._errors = TypedPublisher(session, keys.command_error, CommandError, realtime=False)
-        self._truth: TypedPublisher | None = None
-        self._world: TypedPublisher | None = None
-        self._human: TypedPublisher | None = None
+        self._truth: BundledPublisher | None = None
+        self._world: BundledPublisher | None = None
+        self._human: BundledPublisher | None = None
         self._truth_source: GroundTruthSource | None = None
         if isinstance(backend, GroundTruthSource):
-            # Sent at once like the state ("realtime"): batched, they would wake zenoh's
-            # transmit thread every tick on the CPU the loop shares (measured: ~90 us of RTT).
+            # Only the recorder hears the truth: ten ticks a message, not one (README, Figures).
             self._truth_source = backend
-            self._truth = TypedPublisher(
-                session, keys.sim_ground_truth, SimGroundTruth, realtime=True
+            self._truth = BundledPublisher(
+                session, keys.sim_ground_truth, SimGroundTruth, _TRUTH_BUNDLE
             )
-            self._world = TypedPublisher(
-                session, keys.sim_world_truth, SimWorldTruth, realtime=True
+            self._world = BundledPublisher(
+                session, keys.sim_world_truth, SimWorldTruth, _TRUTH_BUNDLE
             )
-            self._human = TypedPublisher(
-                session, keys.sim_human_truth, SimHumanTruth, realtime=True
+            self._human = BundledPublisher(
+                session, keys.sim_human_truth, SimHumanTruth, _TRUTH_BUNDLE
             )
         hand = backend.hand
         self._gripper = (
@@ -624,7 +625,12 @@ class RobotServer:
         )
 
     def close(self) -> None:
-        """Report late commands of a real-time run; write the stats file, if asked for."""
+        """Send the truth still bundling; report late commands of a real-time run; write the
+        stats file, if asked for."""
+        for truth in (self._truth, self._world, self._human):
+            if truth is not None:
+                with contextlib.suppress(zenoh.ZError):  # a session closed under it
+                    truth.flush()
         if self._config.mode is TimingMode.REALTIME:
             print(
                 f"{SERVICE}: {self.stats.ticks} ticks, {self.stats.late} late commands "

@@ -1,0 +1,48 @@
+"""A publisher that sends its messages in bundles (Bundle.msg) of a fixed count.
+
+For streams only the recorder needs at 1 kHz (the sim's truth): on these VMs each message to
+another process costs its sender a socket write and a wake-up on the other CPU, and the
+robot-server's loop pays them on the CPU its controller needs.
+"""
+
+from __future__ import annotations
+
+import time
+
+import zenoh
+
+from tankguard.protocol.bundles import bundle
+from tankguard.protocol.codec import encode, typename_of
+from tankguard.protocol.messages import Bundle
+from tankguard.protocol.transport import TypedPublisher
+
+__all__ = ["BundledPublisher"]
+
+
+class BundledPublisher:
+    """Messages of one type on key, published as a Bundle of every `count`; flush() sends the
+    rest (at the end of a run: nothing is left behind)."""
+
+    __slots__ = ("_count", "_log_times", "_payloads", "_publisher", "_type_name")
+
+    def __init__(self, session: zenoh.Session, key: str, cls: type, count: int) -> None:
+        if count < 1:
+            raise ValueError(f"a bundle holds at least one message, not {count}")
+        self._type_name = typename_of(cls)
+        self._publisher = TypedPublisher(session, key, Bundle, realtime=False)
+        self._count = count
+        self._log_times: list[int] = []
+        self._payloads: list[bytes] = []
+
+    def put(self, message: object) -> None:
+        """Add one message, made now; publish the bundle when it is full."""
+        self._log_times.append(time.time_ns())
+        self._payloads.append(encode(message))
+        if len(self._payloads) >= self._count:
+            self.flush()
+
+    def flush(self) -> None:
+        """Publish what is waiting, if anything."""
+        if self._payloads:
+            self._publisher.put(bundle(self._type_name, self._log_times, self._payloads))
+            self._log_times, self._payloads = [], []
