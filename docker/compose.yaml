@@ -41,6 +41,9 @@ services:
       - --robot-name=${TANKGUARD_ROBOT_NAME:-panda}
       - --zenoh-config=/etc/tankguard/zenoh-client.json5
       - --connect=${TANKGUARD_CONNECT:-tcp/robot-server:7447}
+      # Containers are not pinned to CPUs: in real time the controller polls for each state,
+      # as `tankguard up --no-pin` has it do (0 blocks at once; lock-step on a shared CPU).
+      - --poll-us=${TANKGUARD_POLL_US:-2000}
 
   recorder:
     <<: *service

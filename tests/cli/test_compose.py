@@ -9,6 +9,7 @@ from pathlib import Path
 import yaml
 
 from tankguard.cli.parser import build_parser
+from tankguard.services.launcher import UNPINNED_POLL_US
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -59,3 +60,9 @@ def test_the_secure_profile_gives_each_service_its_own_certificate_as_secrets() 
         # The files service_files looks for, each from the file `tankguard certs` wrote so.
         expected = {"ca.crt", f"{name}.crt", f"{name}.key"}
         assert mounted == {target: target for target in expected}
+
+
+def test_the_unpinned_containers_controller_polls_as_tankguard_up_unpinned_does() -> None:
+    compose = yaml.safe_load((ROOT / "docker" / "compose.yaml").read_text())
+    command = _substituted(compose["services"]["controller"]["command"], {})
+    assert build_parser().parse_args(command).poll_us == UNPINNED_POLL_US
