@@ -242,6 +242,7 @@ class RobotServer:
         self._lock = threading.Lock()  # queries act between ticks, never inside one
         self.stats = _Stats()
         self._refusals: dict[str, int] = {}
+        self._state_sent_ns = time.perf_counter_ns()  # when the last state was put
         self._ownership = Ownership()
         # The loop's own wake-up (a lease began or ended while it waits for a command): a
         # session-local sample on the command key that carries this instead of a lease.
@@ -420,6 +421,7 @@ class RobotServer:
     def _publish(self, state: RobotState) -> None:
         """The state first (the controller waits for it), then the sim's truth of that tick."""
         self._states.put(state)
+        self._state_sent_ns = time.perf_counter_ns()
         source = self._truth_source
         if source is None:
             return
@@ -503,18 +505,17 @@ class RobotServer:
         return self._accept(sample, state.seq), state
 
     def _run_lockstep(self, state: RobotState) -> None:
-        sent_ns = time.perf_counter_ns()
         while not self._done():
             command, state = self._next_command(state)
             if command is None:
                 continue
-            self.stats.rtt_ns.append(time.perf_counter_ns() - sent_ns)
+            # From the state's put: the truth published after it is part of the round trip.
+            self.stats.rtt_ns.append(time.perf_counter_ns() - self._state_sent_ns)
             self.stats.ticks += 1
             self.stats.on_time += 1
             if self._done():
                 return  # the last command is counted; nobody would see the state it makes
             state = self._step(command)
-            sent_ns = time.perf_counter_ns()
 
     def _first_command(self, state: RobotState) -> RobotState:
         """As on FCI, a motion starts with its controller's first command: its start-up
