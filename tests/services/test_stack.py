@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -18,7 +19,13 @@ from rosbags.highlevel import AnyReader
 from tankguard.control.joint_impedance import HoldPose
 from tankguard.protocol.bundles import bundle
 from tankguard.protocol.codec import decode, encode, typename_of
-from tankguard.protocol.messages import Bundle, RobotState, SimGroundTruth, TorqueCommand
+from tankguard.protocol.messages import (
+    Bundle,
+    RobotMode,
+    RobotState,
+    SimGroundTruth,
+    TorqueCommand,
+)
 from tankguard.protocol.transport import (
     Role,
     TransportConfig,
@@ -81,6 +88,31 @@ def test_the_sims_truth_sent_in_bundles_is_recorded_one_message_a_tick(recording
     times = [m.log_time_ns for m in truth]
     assert times == sorted(times)
     assert len(set(times)) == len(times)
+
+
+def test_unpinned_in_real_time_the_polling_controller_holds_the_robot(tmp_path: Path) -> None:
+    output, stats_file = tmp_path / "unpinned.mcap", tmp_path / "stats.json"
+    config = launcher.StackConfig(
+        mode="realtime",
+        pin=False,
+        ticks=TICKS,
+        output=output,
+        endpoint=free_loopback_endpoint(),
+        stats_file=stats_file,
+    )
+    assert launcher.main(config) == 0
+    stats = json.loads(stats_file.read_text())
+    assert stats["ticks"] == TICKS
+    # Lost packets are this VM's to cause; a held robot is the controller's to keep.
+    answered = {
+        decode(m.payload, TorqueCommand).seq for m in read_messages(output, [COMMAND_TOPIC])
+    }
+    assert len(answered) >= TICKS // 2
+    states = [decode(m.payload, RobotState) for m in read_messages(output, [STATE_TOPIC])]
+    moving = [s for s in states if s.mode is RobotMode.MOVE]
+    assert moving
+    drift = np.abs(np.array([s.q for s in moving]) - moving[0].q).max()
+    assert drift < 0.01  # [rad]
 
 
 def test_a_malformed_bundle_is_named_and_counted_and_the_recorder_goes_on(

@@ -37,7 +37,6 @@ from tankguard.backends.fci.config import FciConfig
 from tankguard.backends.kind import BackendKind
 from tankguard.backends.seam import GroundTruthSource, RobotBackend, RobotClock
 from tankguard.backends.sim import SimBackend
-from tankguard.protocol.bundled_publisher import BundledPublisher
 from tankguard.protocol.codec import decode, typename_of
 from tankguard.protocol.errors import ConfigError, DecodeError
 from tankguard.protocol.keys import DEFAULT_ROBOT_NAME, validate_robot_name
@@ -61,6 +60,7 @@ from tankguard.protocol.transport import (
     typename_from_encoding,
 )
 from tankguard.protocol.validation import integer, path, reraised, string
+from tankguard.services.bundled_publisher import BundledPublisher
 from tankguard.services.errors import LeaseError, ServiceConfigError, ServiceError
 from tankguard.services.gripper_server import GripperServer
 from tankguard.services.ownership import Ownership
