@@ -89,12 +89,10 @@ def _latest(
     """The next state: polled for up to poll_ns, then blocked for; then skip any backlog, as
     a late controller answers the newest tick."""
     handler = subscriber.handler
-    sample = handler.try_recv()
-    if sample is None and poll_ns:
-        give_up = time.perf_counter_ns() + poll_ns
-        # Yielding, so that whatever else runs on this CPU (zenoh's threads, the recorder) does.
-        while (sample := handler.try_recv()) is None and time.perf_counter_ns() < give_up:
-            os.sched_yield()
+    give_up = time.perf_counter_ns() + poll_ns
+    # Yielding, so that whatever else runs on this CPU (zenoh's threads, the recorder) does.
+    while (sample := handler.try_recv()) is None and time.perf_counter_ns() < give_up:
+        os.sched_yield()
     if sample is None:
         sample = handler.recv()
     while (newer := handler.try_recv()) is not None:

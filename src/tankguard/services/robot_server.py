@@ -251,22 +251,18 @@ class RobotServer:
         self._commands = session.declare_subscriber(keys.command, zenoh.handlers.FifoChannel(4096))
         self._states = TypedPublisher(session, keys.state, RobotState, realtime=True)
         self._errors = TypedPublisher(session, keys.command_error, CommandError, realtime=False)
-        self._truth: BundledPublisher | None = None
-        self._world: BundledPublisher | None = None
-        self._human: BundledPublisher | None = None
-        self._truth_source: GroundTruthSource | None = None
-        if isinstance(backend, GroundTruthSource):
-            # Only the recorder hears the truth: ten ticks a message, not one (README, Figures).
-            self._truth_source = backend
-            self._truth = BundledPublisher(
-                session, keys.sim_ground_truth, SimGroundTruth, _TRUTH_BUNDLE
+        self._truth_source = backend if isinstance(backend, GroundTruthSource) else None
+        # The ground, world and human truth. Only the recorder hears them: ten ticks a message,
+        # not one (README, Figures).
+        self._truths = tuple(
+            BundledPublisher(session, key, cls, _TRUTH_BUNDLE)
+            for key, cls in (
+                (keys.sim_ground_truth, SimGroundTruth),
+                (keys.sim_world_truth, SimWorldTruth),
+                (keys.sim_human_truth, SimHumanTruth),
             )
-            self._world = BundledPublisher(
-                session, keys.sim_world_truth, SimWorldTruth, _TRUTH_BUNDLE
-            )
-            self._human = BundledPublisher(
-                session, keys.sim_human_truth, SimHumanTruth, _TRUTH_BUNDLE
-            )
+            if self._truth_source is not None
+        )
         hand = backend.hand
         self._gripper = (
             GripperServer(
@@ -418,22 +414,22 @@ class RobotServer:
         self._publish(state)
         return state
 
-    def _publish(self, state: RobotState) -> None:
-        """The state first (the controller waits for it), then the sim's truth of that tick."""
+    def _put_state(self, state: RobotState) -> None:
+        """Publish a state and note when (the lock-step round trip starts there)."""
         self._states.put(state)
         self._state_sent_ns = time.perf_counter_ns()
+
+    def _publish(self, state: RobotState) -> None:
+        """The state first (the controller waits for it), then the sim's truth of that tick."""
+        self._put_state(state)
         source = self._truth_source
         if source is None:
             return
         with self._lock:
-            truth, world = source.ground_truth(), source.world_truth()
-            human = source.human_truth()
-        if self._truth is not None:
-            self._truth.put(truth)
-        if world is not None and self._world is not None:
-            self._world.put(world)
-        if human is not None and self._human is not None:
-            self._human.put(human)
+            truths = (source.ground_truth(), source.world_truth(), source.human_truth())
+        for publisher, truth in zip(self._truths, truths, strict=True):
+            if truth is not None:  # a scene without a world or a human
+                publisher.put(truth)
 
     def _await_services(self) -> None:
         runtime = self._runtime
@@ -501,7 +497,7 @@ class RobotServer:
         if self._ownership.pending:
             state, granted = self._lease_changes(state, step_on_end=True)
             if granted:
-                self._states.put(state)
+                self._put_state(state)
         return self._accept(sample, state.seq), state
 
     def _run_lockstep(self, state: RobotState) -> None:
@@ -543,7 +539,7 @@ class RobotServer:
             if self._ownership.pending:
                 state, granted = self._lease_changes(state, step_on_end=False)
                 if granted:
-                    self._states.put(state)
+                    self._put_state(state)
                     state = self._first_command(state)
                     next_ns = time.perf_counter_ns() + CONTROL_PERIOD_NS
                     continue
@@ -628,10 +624,9 @@ class RobotServer:
     def close(self) -> None:
         """Send the truth still bundling; report late commands of a real-time run; write the
         stats file, if asked for."""
-        for truth in (self._truth, self._world, self._human):
-            if truth is not None:
-                with contextlib.suppress(zenoh.ZError):  # a session closed under it
-                    truth.flush()
+        for publisher in self._truths:
+            with contextlib.suppress(zenoh.ZError):  # a session closed under it
+                publisher.flush()
         if self._config.mode is TimingMode.REALTIME:
             print(
                 f"{SERVICE}: {self.stats.ticks} ticks, {self.stats.late} late commands "

@@ -635,8 +635,7 @@ class SimRobot:
             measured += self._noise.row()
         if self._offsets is not None:
             measured[_DQ_END:] += self._offsets.advance()
-        measured.flags.writeable = False
-        return measured
+        return _frozen(measured)
 
     def _make_state(self, measured: Vector, dtau_j: Vector, tau_ext: Vector) -> RobotState:
         """The state from the measurements (q, dq and tau_J side by side) and the estimate;
@@ -669,8 +668,7 @@ class SimRobot:
                 self._raise_errors(**new)
         self._pose_rotation[:] = rotation
         self._pose_position[:] = model.tcp_position
-        o_t_ee = self._pose_flat.copy()
-        o_t_ee.flags.writeable = False  # shared with o_t_ee_d, as q with q_d and theta
+        o_t_ee = _frozen(self._pose_flat.copy())  # shared with o_t_ee_d, as q with q_d and theta
         moving = self._mode is RobotMode.MOVE
         # libfranka reports 0 when no control loop runs.
         rate = self._window_count / self._window_size if moving and self._window_size else 0.0
