@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import random
 import select
 import signal
@@ -20,12 +19,11 @@ import zenoh
 from tankguard.protocol.codec import decode
 from tankguard.protocol.keys import RobotKeys
 from tankguard.protocol.messages import RobotMode, RobotState
-from tankguard.protocol.transport import free_loopback_endpoint
 from tankguard.recording import read_messages
 from tankguard.services import launcher
 from tankguard.services.lease_client import RobotLease
 from tankguard.services.queries import read_answer
-from tests.support.stack import client, receive, service, stop, tankguard_command
+from tests.support.stack import client, receive, run_stack, service, stop, tankguard_command
 
 _FCI_PORTS = (1337, 1338)  # the robot's and the hand's
 _START_S = 30.0
@@ -76,18 +74,10 @@ def test_the_bridge_runs_the_hold_on_the_robots_clock(
     # the commands the longest deadline the bridge allows.
     settings = tmp_path / "fci.toml"
     settings.write_text('[robot_server.fci]\nrealtime = "ignore"\ncommand_deadline_us = 900\n')
-    recording, stats_file = tmp_path / "run.mcap", tmp_path / "stats.json"
     config = launcher.StackConfig(
-        robot="fci",
-        robot_ip=franky_sim,
-        ticks=TICKS,
-        output=recording,
-        endpoint=free_loopback_endpoint(),
-        config_file=settings,
-        stats_file=stats_file,
+        robot="fci", robot_ip=franky_sim, ticks=TICKS, config_file=settings
     )
-    assert launcher.main(config) == 0
-    stats = json.loads(stats_file.read_text())
+    recording, stats = run_stack(tmp_path, config)
     assert stats["ticks"] == TICKS
     assert 0 <= stats["late_commands"] < TICKS  # counted; some commands were on time
     err = capfd.readouterr().err

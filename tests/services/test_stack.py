@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import os
 import signal
 import subprocess
@@ -38,7 +37,15 @@ from tankguard.services import launcher
 from tankguard.services.runtime import await_tokens
 from tankguard.sim_robot.config import SimConfig
 from tankguard.sim_robot.robot import SimRobot
-from tests.support.stack import WAIT_S, client, receive, service, stop, tankguard_command
+from tests.support.stack import (
+    WAIT_S,
+    client,
+    receive,
+    run_stack,
+    service,
+    stop,
+    tankguard_command,
+)
 
 # Every test runs the three services as processes for seconds of robot time.
 pytestmark = pytest.mark.slow
@@ -91,17 +98,8 @@ def test_the_sims_truth_sent_in_bundles_is_recorded_one_message_a_tick(recording
 
 
 def test_unpinned_in_real_time_the_polling_controller_holds_the_robot(tmp_path: Path) -> None:
-    output, stats_file = tmp_path / "unpinned.mcap", tmp_path / "stats.json"
-    config = launcher.StackConfig(
-        mode="realtime",
-        pin=False,
-        ticks=TICKS,
-        output=output,
-        endpoint=free_loopback_endpoint(),
-        stats_file=stats_file,
-    )
-    assert launcher.main(config) == 0
-    stats = json.loads(stats_file.read_text())
+    config = launcher.StackConfig(mode="realtime", pin=False, ticks=TICKS)
+    output, stats = run_stack(tmp_path, config)
     assert stats["ticks"] == TICKS
     # Lost packets are this VM's to cause; a held robot is the controller's to keep.
     answered = {

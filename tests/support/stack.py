@@ -2,18 +2,27 @@
 
 from __future__ import annotations
 
+import dataclasses
+import json
 import signal
 import subprocess
 import sys
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
+from pathlib import Path
 from typing import Any, TypeVar
 
 import zenoh
 
 from tankguard.protocol.codec import decode
-from tankguard.protocol.transport import Role, TransportConfig, open_session
+from tankguard.protocol.transport import (
+    Role,
+    TransportConfig,
+    free_loopback_endpoint,
+    open_session,
+)
+from tankguard.services import launcher
 
 M = TypeVar("M")
 WAIT_S = 30.0  # generous: a service imports MuJoCo and builds its model before it listens
@@ -73,3 +82,14 @@ def receive(
         if where(message):
             return message
     raise AssertionError(f"no {cls.__name__} within {timeout_s} s")
+
+
+def run_stack(directory: Path, config: launcher.StackConfig) -> tuple[Path, dict[str, Any]]:
+    """Run config's stack to its end on a free loopback endpoint, recorded into directory: the
+    recording and the robot-server's timing figures."""
+    recording, stats = directory / "run.mcap", directory / "stats.json"
+    run = dataclasses.replace(
+        config, output=recording, stats_file=stats, endpoint=free_loopback_endpoint()
+    )
+    assert launcher.main(run) == 0
+    return recording, json.loads(stats.read_text())
