@@ -28,6 +28,7 @@ from tests.support.stack import client, receive, run_stack, service, stop, tankg
 _FCI_PORTS = (1337, 1338)  # the robot's and the hand's
 _START_S = 30.0
 STATE_TOPIC = "tankguard/panda/state"
+LOOP_STATE = "tankguard/panda/@loop/state"  # what the controller hears, every tick
 COMMAND_TOPIC = "tankguard/panda/command"
 TICKS = 2000
 
@@ -151,7 +152,7 @@ def test_the_hand_acts_while_the_robots_states_keep_coming(
         client(endpoint) as session,
         RobotLease(session, RobotKeys("panda"), "test") as lease,
     ):
-        states = session.declare_subscriber(STATE_TOPIC, zenoh.handlers.FifoChannel(1 << 16))
+        states = session.declare_subscriber(LOOP_STATE, zenoh.handlers.FifoChannel(1 << 16))
         before = _newest(states, receive(states, RobotState))
         replies = list(lease.get("tankguard/panda/gripper/srv/homing", b"", _START_S))
         after = _newest(states, before)

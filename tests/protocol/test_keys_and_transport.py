@@ -6,6 +6,7 @@ import json
 from pathlib import Path
 
 import pytest
+import zenoh
 
 from tankguard.protocol.errors import ConfigError
 from tankguard.protocol.keys import ALL, RobotKeys
@@ -19,6 +20,17 @@ def test_keys_live_under_the_robots_name() -> None:
     assert keys.sim_ground_truth.startswith(keys.sim_prefix + "/")
     assert keys.alive("controller") == "tankguard/panda_left/alive/controller"
     assert ALL == "tankguard/**"
+
+
+def test_the_loops_keys_are_heard_only_by_name_never_by_a_recorders_wildcard() -> None:
+    keys = RobotKeys("panda")
+    for loop in (keys.loop_state, keys.loop_command):
+        key = zenoh.KeyExpr(loop)
+        assert key.intersects(zenoh.KeyExpr(loop))
+        for wildcard in (ALL, keys.all, "tankguard/panda/*/*"):
+            assert not zenoh.KeyExpr(wildcard).intersects(key), wildcard
+    # The record of the loop is where a recording has it, and every wildcard hears it.
+    assert zenoh.KeyExpr(ALL).intersects(zenoh.KeyExpr(keys.state))
 
 
 @pytest.mark.parametrize("name", ["", "a/b", "pan*da", "x y", "$robot"])

@@ -46,7 +46,7 @@ def _ask(session: zenoh.Session, key: str) -> ServiceReply:
 
 
 def _command_publisher(session: zenoh.Session) -> zenoh.Publisher:
-    return session.declare_publisher(KEYS.command, encoding=encoding_for(TorqueCommand))
+    return session.declare_publisher(KEYS.loop_command, encoding=encoding_for(TorqueCommand))
 
 
 def test_a_second_controller_is_refused_by_name_and_its_commands_recorded_never_applied(
@@ -59,7 +59,7 @@ def test_a_second_controller_is_refused_by_name_and_its_commands_recorded_never_
         client(endpoint) as owner_session,
         client(endpoint) as intruder,
     ):
-        states = owner_session.declare_subscriber(KEYS.state, zenoh.handlers.FifoChannel(4096))
+        states = owner_session.declare_subscriber(KEYS.loop_state, zenoh.handlers.FifoChannel(4096))
         errors = intruder.declare_subscriber(KEYS.command_error, zenoh.handlers.FifoChannel(256))
         owner_commands = _command_publisher(owner_session)
         intruder_commands = _command_publisher(intruder)
@@ -105,7 +105,7 @@ def test_a_released_robot_stops_safely_and_the_next_holder_gets_a_fresh_motion(
         service("robot-server", "--listen", endpoint, "--await", "controller"),
         client(endpoint) as session,
     ):
-        states = session.declare_subscriber(KEYS.state, zenoh.handlers.FifoChannel(4096))
+        states = session.declare_subscriber(KEYS.loop_state, zenoh.handlers.FifoChannel(4096))
         commands = _command_publisher(session)
         token = session.liveliness().declare_token(KEYS.alive("controller"))
         with RobotLease(session, KEYS, "first") as lease:
@@ -136,7 +136,7 @@ def _killed_controller_reflex(endpoint: str, mode: str, stats_file: Path) -> Non
         ) as server,
         client(endpoint) as session,
     ):
-        states = session.declare_subscriber(KEYS.state, zenoh.handlers.FifoChannel(1 << 15))
+        states = session.declare_subscriber(KEYS.loop_state, zenoh.handlers.FifoChannel(1 << 15))
         controller = subprocess.Popen(tankguard_command("controller", "--connect", endpoint))
         # As `tankguard up` does: the loop's two ends share a CPU, away from this test's polling.
         loop_cpu = {min(os.sched_getaffinity(0))}
@@ -211,8 +211,8 @@ def test_realtime_an_intruders_flood_is_never_applied(endpoint: str) -> None:
         client(endpoint) as session,
         client(endpoint) as intruder,
     ):
-        states = session.declare_subscriber(KEYS.state, zenoh.handlers.FifoChannel(1 << 14))
-        seen = intruder.declare_subscriber(KEYS.state, zenoh.handlers.FifoChannel(1 << 14))
+        states = session.declare_subscriber(KEYS.loop_state, zenoh.handlers.FifoChannel(1 << 14))
+        seen = intruder.declare_subscriber(KEYS.loop_state, zenoh.handlers.FifoChannel(1 << 14))
         errors = session.declare_subscriber(KEYS.command_error, zenoh.handlers.FifoChannel(1 << 14))
         commands, forged = _command_publisher(session), _command_publisher(intruder)
         with RobotLease(session, KEYS, "owner") as lease:

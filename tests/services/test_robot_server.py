@@ -56,9 +56,11 @@ def lockstep(endpoint: str) -> Iterator[FakeController]:
         service("robot-server", "--listen", endpoint, "--await", "controller"),
         client(endpoint) as session,
     ):
-        states = session.declare_subscriber(KEYS.state, zenoh.handlers.FifoChannel(4096))
+        states = session.declare_subscriber(KEYS.loop_state, zenoh.handlers.FifoChannel(4096))
         errors = session.declare_subscriber(KEYS.command_error, zenoh.handlers.FifoChannel(64))
-        commands = session.declare_publisher(KEYS.command, encoding=encoding_for(TorqueCommand))
+        commands = session.declare_publisher(
+            KEYS.loop_command, encoding=encoding_for(TorqueCommand)
+        )
         with RobotLease(session, KEYS, "test") as lease:
             token = session.liveliness().declare_token(KEYS.alive("controller"))
             yield FakeController(lease, states, errors, commands)
@@ -167,8 +169,10 @@ def test_realtime_twenty_lost_commands_raise_communication_constraints_violation
         ),
         client(endpoint) as session,
     ):
-        states = session.declare_subscriber(KEYS.state, zenoh.handlers.FifoChannel(1 << 14))
-        commands = session.declare_publisher(KEYS.command, encoding=encoding_for(TorqueCommand))
+        states = session.declare_subscriber(KEYS.loop_state, zenoh.handlers.FifoChannel(1 << 14))
+        commands = session.declare_publisher(
+            KEYS.loop_command, encoding=encoding_for(TorqueCommand)
+        )
         with RobotLease(session, KEYS, "test") as lease:
             token = session.liveliness().declare_token(KEYS.alive("controller"))
             answered = 0

@@ -13,12 +13,13 @@ import numpy as np
 import pytest
 import zenoh
 
+from tankguard.protocol.bundles import unbundle
 from tankguard.protocol.certificate_files import CertificateError, ServiceRole
 from tankguard.protocol.certificates import create_certificates
-from tankguard.protocol.codec import encode
+from tankguard.protocol.codec import decode, encode, typename_of
 from tankguard.protocol.errors import ConfigError
 from tankguard.protocol.keys import RobotKeys
-from tankguard.protocol.messages import CommandError, RobotState, TorqueCommand
+from tankguard.protocol.messages import Bundle, CommandError, RobotState, TorqueCommand
 from tankguard.protocol.transport import (
     Role,
     SecureConfig,
@@ -34,6 +35,7 @@ from tankguard.services.lease_client import RobotLease
 from tests.support.stack import WAIT_S, receive, service, tankguard_command
 
 KEYS = RobotKeys("panda")
+_MAX_TICKS = 5000  # lock-step ticks the record may take to reach the recorder
 PUSH = np.array([0.0, 8.0, 0.0, 0.0, 0.0, 0.0, 0.0])
 
 
@@ -115,9 +117,10 @@ def test_the_recorders_certificate_cannot_command_even_with_the_lease(
         _session(tls_endpoint, certs, ServiceRole.CONTROLLER) as controller,
         _session(tls_endpoint, certs, ServiceRole.RECORDER) as recorder,
     ):
-        states = controller.declare_subscriber(KEYS.state, zenoh.handlers.FifoChannel(1024))
+        states = controller.declare_subscriber(KEYS.loop_state, zenoh.handlers.FifoChannel(1024))
         errors = controller.declare_subscriber(KEYS.command_error, zenoh.handlers.FifoChannel(64))
         heard = recorder.declare_subscriber(KEYS.state, zenoh.handlers.FifoChannel(1024))
+        overheard = recorder.declare_subscriber(KEYS.loop_state, zenoh.handlers.FifoChannel(64))
         with RobotLease(controller, KEYS, "controller") as lease:
             # Its claim never reaches the robot: only a controller may query.
             with (
@@ -126,9 +129,11 @@ def test_the_recorders_certificate_cannot_command_even_with_the_lease(
             ):
                 pass
             commands = controller.declare_publisher(
-                KEYS.command, encoding=encoding_for(TorqueCommand)
+                KEYS.loop_command, encoding=encoding_for(TorqueCommand)
             )
-            forged = recorder.declare_publisher(KEYS.command, encoding=encoding_for(TorqueCommand))
+            forged = recorder.declare_publisher(
+                KEYS.loop_command, encoding=encoding_for(TorqueCommand)
+            )
             token = controller.liveliness().declare_token(KEYS.alive("controller"))
             state = receive(states, RobotState)
             for _ in range(20):
@@ -145,8 +150,21 @@ def test_the_recorders_certificate_cannot_command_even_with_the_lease(
                 assert following.seq == state.seq + 1
                 np.testing.assert_allclose(following.tau_j_d, np.zeros(7), atol=1e-9)
                 state = following
-            # The recorder hears the robot's states: it may subscribe.
-            assert receive(heard, RobotState).seq >= 0
+            # The recorder hears the robot's record of its states, ten a bundle (once its
+            # subscription has reached the hub), and not the loop itself, even when it asks.
+            for _ in range(_MAX_TICKS):
+                if (sample := heard.handler.try_recv()) is not None:
+                    break
+                zero = encode(TorqueCommand(seq=state.seq, tau_d=np.zeros(7)))
+                commands.put(zero, attachment=lease.attachment)
+                state = receive(states, RobotState)
+            assert sample is not None, "the recorder never heard the record of the states"
+            record = decode(sample.payload.to_bytes(), Bundle)
+            assert record.type_name == typename_of(RobotState)
+            seqs = [decode(data, RobotState).seq for _, data in unbundle(record)]
+            assert len(seqs) == 10
+            assert seqs == sorted(seqs)
+            assert overheard.handler.try_recv() is None
             # A command without the lease from the controller's certificate does reach it.
             commands.put(encode(TorqueCommand(seq=state.seq, tau_d=PUSH)))
             assert receive(errors, CommandError).error == "NotOwnerError"

@@ -52,6 +52,7 @@ pytestmark = pytest.mark.slow
 
 TICKS = 2000
 STATE_TOPIC = "tankguard/panda/state"
+LOOP_STATE = "tankguard/panda/@loop/state"  # what the controller hears, every tick
 COMMAND_TOPIC = "tankguard/panda/command"
 TRUTH_TOPIC = "tankguard/panda/sim/ground_truth"
 
@@ -198,7 +199,7 @@ def test_sigterm_stops_up_cleanly_with_a_complete_recording(tmp_path: Path, endp
     )
     try:
         with client(endpoint) as session:
-            states = session.declare_subscriber(STATE_TOPIC, zenoh.handlers.FifoChannel(1 << 16))
+            states = session.declare_subscriber(LOOP_STATE, zenoh.handlers.FifoChannel(1 << 16))
             receive(states, RobotState, where=lambda s: s.seq >= 500)
         up.send_signal(signal.SIGTERM)
         _, err = up.communicate(timeout=60)
@@ -221,7 +222,7 @@ def test_a_sigkilled_recorder_is_recovered(tmp_path: Path, endpoint: str) -> Non
         service("controller", "--connect", endpoint),
         client(endpoint) as session,
     ):
-        states = session.declare_subscriber(STATE_TOPIC, zenoh.handlers.FifoChannel(1 << 16))
+        states = session.declare_subscriber(LOOP_STATE, zenoh.handlers.FifoChannel(1 << 16))
         receive(states, RobotState, where=lambda s: s.seq >= 1500)
         os.kill(recorder.pid, signal.SIGKILL)
         recorder.wait()

@@ -99,7 +99,7 @@ def test_a_bad_gripper_request_is_refused_by_name(
         client(endpoint) as session,
         RobotLease(session, KEYS, "test") as lease,
     ):
-        session.declare_subscriber(KEYS.state, zenoh.handlers.FifoChannel(16))
+        session.declare_subscriber(KEYS.loop_state, zenoh.handlers.FifoChannel(16))
         answer = _answer(_ask(lease, key, encode(request_)))
     assert not answer.success
     assert answer.error.startswith("GripperCommandError")
@@ -108,9 +108,11 @@ def test_a_bad_gripper_request_is_refused_by_name(
 
 def test_a_grasp_of_air_fails_while_the_robot_ticks(endpoint: str) -> None:
     with service("robot-server", "--listen", endpoint), client(endpoint) as session:
-        states = session.declare_subscriber(KEYS.state, zenoh.handlers.FifoChannel(1 << 14))
+        states = session.declare_subscriber(KEYS.loop_state, zenoh.handlers.FifoChannel(1 << 14))
         hand = session.declare_subscriber(KEYS.gripper_state, zenoh.handlers.FifoChannel(1 << 12))
-        commands = session.declare_publisher(KEYS.command, encoding=encoding_for(TorqueCommand))
+        commands = session.declare_publisher(
+            KEYS.loop_command, encoding=encoding_for(TorqueCommand)
+        )
         with RobotLease(session, KEYS, "test") as lease:
             token = session.liveliness().declare_token(KEYS.alive("controller"))
             replies = _ask(lease, KEYS.gripper_grasp, encode(GripperGrasp(0.02, 0.1, 20.0)))

@@ -188,7 +188,7 @@ def run() -> KillFigures:
         os.sched_setaffinity(server.pid, cpu)
         with open_session(TransportConfig(role=Role.CLIENT, connect=(endpoint,))) as session:
             states = _States()
-            subscriber = session.declare_subscriber(keys.state, states.on_sample)
+            subscriber = session.declare_subscriber(keys.loop_state, states.on_sample)
             kills, early_kills = _timed(endpoint, session, states, cpu, signal.SIGKILL)
             stops, early_stops = _timed(endpoint, session, states, cpu, signal.SIGSTOP)
             subscriber.undeclare()

@@ -3,13 +3,15 @@
 The robot-server is the hub every other service connects to, so its policy is the network's:
 zenoh checks each message entering from a client (ingress) and leaving to one (egress) against
 rules whose subjects are certificates' common names, and denies whatever no rule allows. The
-hub's own session is not a subject: it alone puts states, the sim's truth, gripper states and
-command errors, and answers the queries.
+hub's own session is not a subject: it alone puts states (the loop's and the record's bundles),
+the recorded commands, the sim's truth, gripper states and command errors, and answers the
+queries.
 
-- controller: puts commands and its tanks and safety events, calls the robot's and the
-  hand's queries, subscribes to states, command errors and the hand's state, holds its
-  liveliness and lease tokens.
-- recorder: subscribes to everything (and announces itself); it can put nothing.
+- controller: puts the loop's commands and its tanks and safety events, calls the robot's and
+  the hand's queries, subscribes to the loop's states, command errors and the hand's state,
+  holds its liveliness and lease tokens.
+- recorder: subscribes to everything under tankguard/** (and announces itself), which the
+  loop's own keys (a verbatim @loop chunk) are not; it can put nothing.
 - replay: puts only under the robot name it is given, never the live robot's.
 - monitor: watches liveliness tokens (the launcher waiting for its services).
 """
@@ -43,7 +45,7 @@ def _rule(rule_id: str, flow: str, messages: list[str], keys: list[str]) -> _Rul
 def _rules(robot: RobotKeys, replay: RobotKeys) -> dict[ServiceRole, list[_Rule]]:
     base = robot.all.removesuffix("/**")
     hand_queries = f"{base}/gripper/srv/**"
-    controller_hears = [robot.state, f"{base}/events/**", robot.gripper_state]
+    controller_hears = [robot.loop_state, f"{base}/events/**", robot.gripper_state]
     watch = [
         _rule(
             "watch-declare",
@@ -55,7 +57,7 @@ def _rules(robot: RobotKeys, replay: RobotKeys) -> dict[ServiceRole, list[_Rule]
     ]
     return {
         ServiceRole.CONTROLLER: [
-            _rule("controller-put", "ingress", ["put"], [robot.command, f"{base}/safety/**"]),
+            _rule("controller-put", "ingress", ["put"], [robot.loop_command, f"{base}/safety/**"]),
             _rule("controller-query", "ingress", ["query"], [f"{base}/srv/**", hand_queries]),
             _rule("controller-reply", "egress", ["reply"], [f"{base}/srv/**", hand_queries]),
             _rule("controller-subscribe", "ingress", ["declare_subscriber"], controller_hears),
@@ -66,7 +68,7 @@ def _rules(robot: RobotKeys, replay: RobotKeys) -> dict[ServiceRole, list[_Rule]
                 "controller-routes",
                 "egress",
                 ["declare_subscriber", "declare_queryable"],
-                [robot.command, f"{base}/safety/**", f"{base}/srv/**", hand_queries],
+                [robot.loop_command, f"{base}/safety/**", f"{base}/srv/**", hand_queries],
             ),
             _rule(
                 "controller-tokens",

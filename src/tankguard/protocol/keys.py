@@ -4,6 +4,12 @@ All keys of one robot live under ``tankguard/<robot>/``, so several robots share
 network and a recorder can take ``tankguard/**``. The simulator's ground truth lives under
 ``tankguard/<robot>/sim/``, a prefix no controller subscribes to. The one controller that
 may command the robot holds a lease (``srv/claim``), kept alive by a token under ``lease/``.
+
+The loop itself (a state out, its command back, every tick) runs on ``tankguard/<robot>/@loop/``:
+a verbatim chunk, which ``**`` never matches, so only the two ends of the loop hear it. Each
+message a third process hears costs the loop's CPUs a socket write and a wake-up, so the
+robot-server bundles the states it sent and the commands it received (Bundle.msg, ten ticks a
+message) onto ``state`` and ``command``, the topics a recording has.
 """
 
 from __future__ import annotations
@@ -54,6 +60,8 @@ class RobotKeys:
         "gripper_state",
         "gripper_stop",
         "lease_prefix",
+        "loop_command",
+        "loop_state",
         "name",
         "release",
         "safety_events",
@@ -72,6 +80,8 @@ class RobotKeys:
         self.all = f"{base}/**"
         self.state = f"{base}/state"
         self.command = f"{base}/command"
+        self.loop_state = f"{base}/@loop/state"
+        self.loop_command = f"{base}/@loop/command"
         self.command_error = f"{base}/events/command_error"
         self.set_collision_behavior = f"{base}/srv/set_collision_behavior"
         self.automatic_error_recovery = f"{base}/srv/automatic_error_recovery"

@@ -1,13 +1,14 @@
 """A publisher that sends its messages in bundles (Bundle.msg) of a fixed count.
 
-For streams only the recorder needs at 1 kHz (the sim's truth): on these VMs each message to
-another process costs its sender a socket write and a wake-up on the other CPU, and the
-robot-server's loop pays them on the CPU its controller needs.
+For streams only the recorder needs at 1 kHz (the sim's truth, the loop's record): on
+these VMs each message to another process costs its sender a socket write and a wake-up on the
+other CPU, and the loop pays them on the CPUs it needs.
 """
 
 from __future__ import annotations
 
 import time
+from typing import Final
 
 import zenoh
 
@@ -16,7 +17,11 @@ from tankguard.protocol.codec import encode, typename_of
 from tankguard.protocol.messages import Bundle
 from tankguard.protocol.transport import TypedPublisher
 
-__all__ = ["BundledPublisher"]
+__all__ = ["RECORD_BUNDLE_TICKS", "BundledPublisher"]
+
+# Ticks a Bundle of the recorder's streams holds: the recording's lag (10 ms) and what a
+# process killed at once loses of them.
+RECORD_BUNDLE_TICKS: Final = 10
 
 
 class BundledPublisher:
@@ -36,8 +41,12 @@ class BundledPublisher:
 
     def put(self, message: object) -> None:
         """Add one message, made now; publish the bundle when it is full."""
+        self.put_encoded(encode(message))
+
+    def put_encoded(self, payload: bytes) -> None:
+        """Add one message already in CDR (the bytes sent or received in the loop), now."""
         self._log_times.append(time.time_ns())
-        self._payloads.append(encode(message))
+        self._payloads.append(payload)
         if len(self._payloads) >= self._count:
             self.flush()
 

@@ -120,7 +120,11 @@ def run_controller(
     state a new lease gets is not missed) until the runtime stops; poll_us as ControllerConfig."""
     keys = runtime.keys
     commands = TypedPublisher(
-        runtime.session, keys.command, TorqueCommand, realtime=True, attachment=lease.attachment
+        runtime.session,
+        keys.loop_command,
+        TorqueCommand,
+        realtime=True,
+        attachment=lease.attachment,
     )
     task_law = law if isinstance(law, TaskLaw) else None
     safety = law if isinstance(law, SafetyLaw) else None
@@ -166,7 +170,9 @@ def main(config: ControllerConfig) -> int:
     law = build_law(config.law, config.files)
     with ServiceRuntime(SERVICE, config.robot_name, config.transport) as runtime:
         keys = runtime.keys
-        states = runtime.session.declare_subscriber(keys.state, zenoh.handlers.FifoChannel(256))
+        states = runtime.session.declare_subscriber(
+            keys.loop_state, zenoh.handlers.FifoChannel(256)
+        )
         with RobotLease(runtime.session, keys, SERVICE) as lease:
             return runtime.run(
                 lambda: run_controller(runtime, law, lease, states, config.poll_us),

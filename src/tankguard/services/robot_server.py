@@ -13,6 +13,10 @@ starts a motion and, in lock-step, the current state is published again for its 
 that ends with its holder's token (a killed controller) is a communication_constraints_violation
 at once, a released one a safe stop. While nobody holds the robot its ticks are not counted
 against any controller: in lock-step it waits, in real time it keeps its clock and holds still.
+
+The loop runs on the keys under ``@loop`` (protocol.keys), which only the controller hears. The
+recorder has the loop from the server: the states it sent and the lease holder's commands it
+received (stale ones too), bytes unchanged, ten ticks a Bundle on ``state`` and ``command``.
 """
 
 from __future__ import annotations
@@ -37,7 +41,7 @@ from tankguard.backends.fci.config import FciConfig
 from tankguard.backends.kind import BackendKind
 from tankguard.backends.seam import GroundTruthSource, RobotBackend, RobotClock
 from tankguard.backends.sim import SimBackend
-from tankguard.protocol.codec import decode, typename_of
+from tankguard.protocol.codec import decode, encode, typename_of
 from tankguard.protocol.errors import ConfigError, DecodeError
 from tankguard.protocol.keys import DEFAULT_ROBOT_NAME, validate_robot_name
 from tankguard.protocol.messages import (
@@ -60,7 +64,7 @@ from tankguard.protocol.transport import (
     typename_from_encoding,
 )
 from tankguard.protocol.validation import integer, path, reraised, string
-from tankguard.services.bundled_publisher import BundledPublisher
+from tankguard.services.bundled_publisher import RECORD_BUNDLE_TICKS, BundledPublisher
 from tankguard.services.errors import LeaseError, ServiceConfigError, ServiceError
 from tankguard.services.gripper_server import GripperServer
 from tankguard.services.ownership import Ownership
@@ -87,7 +91,6 @@ SERVICE = "robot-server"
 _TORQUE_COMMAND: Final = typename_of(TorqueCommand)
 _IDLE_NOTICE_TICKS: Final = 5000  # robot ticks (5 s) without a command on time: say so
 _GRIPPER_STATE_EVERY: Final = 10  # ticks: GripperState at 100 Hz
-_TRUTH_BUNDLE: Final = 10  # ticks of the sim's truth per Bundle: the recorder's lag, 10 ms
 # How often a clocked loop looks for its command: a fraction of its deadline, and a sleep,
 # not a spin, for the controller may share this CPU (see sleep_until).
 _COMMAND_POLL_NS: Final = 20_000
@@ -248,14 +251,20 @@ class RobotServer:
         # session-local sample on the command key that carries this instead of a lease.
         self._wake = secrets.token_bytes(16)
         session, keys = runtime.session, runtime.keys
-        self._commands = session.declare_subscriber(keys.command, zenoh.handlers.FifoChannel(4096))
-        self._states = TypedPublisher(session, keys.state, RobotState, realtime=True)
+        self._commands = session.declare_subscriber(
+            keys.loop_command, zenoh.handlers.FifoChannel(4096)
+        )
+        self._states = TypedPublisher(session, keys.loop_state, RobotState, realtime=True)
+        # The loop's record: only the recorder hears it, so ten ticks a message, not one.
+        self._sent_states = BundledPublisher(session, keys.state, RobotState, RECORD_BUNDLE_TICKS)
+        self._received_commands = BundledPublisher(
+            session, keys.command, TorqueCommand, RECORD_BUNDLE_TICKS
+        )
         self._errors = TypedPublisher(session, keys.command_error, CommandError, realtime=False)
         self._truth_source = backend if isinstance(backend, GroundTruthSource) else None
-        # The ground, world and human truth. Only the recorder hears them: ten ticks a message,
-        # not one (README, Figures).
+        # The ground, world and human truth, for the recorder too.
         self._truths = tuple(
-            BundledPublisher(session, key, cls, _TRUTH_BUNDLE)
+            BundledPublisher(session, key, cls, RECORD_BUNDLE_TICKS)
             for key, cls in (
                 (keys.sim_ground_truth, SimGroundTruth),
                 (keys.sim_world_truth, SimWorldTruth),
@@ -287,7 +296,7 @@ class RobotServer:
         # When the session is closing there is no loop left to wake.
         with contextlib.suppress(zenoh.ZError, ServiceError):
             self._runtime.session.put(
-                self._runtime.keys.command,
+                self._runtime.keys.loop_command,
                 b"",
                 attachment=self._wake,
                 allowed_destination=zenoh.Locality.SESSION_LOCAL,
@@ -389,11 +398,13 @@ class RobotServer:
                 f"a {typename} on the command key; expected {_TORQUE_COMMAND}",
             )
             return None
+        payload = sample.payload.to_bytes()
         try:
-            command = decode(sample.payload.to_bytes(), TorqueCommand)
+            command = decode(payload, TorqueCommand)
         except DecodeError as exc:
             self._refuse(expected_seq, "DecodeError", str(exc))
             return None
+        self._received_commands.put_encoded(payload)
         if command.seq != expected_seq:
             self._refuse(
                 command.seq,
@@ -415,9 +426,12 @@ class RobotServer:
         return state
 
     def _put_state(self, state: RobotState) -> None:
-        """Publish a state and note when (the lock-step round trip starts there)."""
-        self._states.put(state)
+        """Publish a state and note when (the lock-step round trip starts there), then keep it
+        for the record."""
+        payload = encode(state)
+        self._states.put_raw(payload)
         self._state_sent_ns = time.perf_counter_ns()
+        self._sent_states.put_encoded(payload)
 
     def _publish(self, state: RobotState) -> None:
         """The state first (the controller waits for it), then the sim's truth of that tick."""
@@ -622,9 +636,9 @@ class RobotServer:
         )
 
     def close(self) -> None:
-        """Send the truth still bundling; report late commands of a real-time run; write the
+        """Send the record still bundling; report late commands of a real-time run; write the
         stats file, if asked for."""
-        for publisher in self._truths:
+        for publisher in (self._sent_states, self._received_commands, *self._truths):
             with contextlib.suppress(zenoh.ZError):  # a session closed under it
                 publisher.flush()
         if self._config.mode is TimingMode.REALTIME:
