@@ -9,9 +9,11 @@ import numpy as np
 import pytest
 import zenoh
 
-from tankguard.protocol.codec import encode
+from tankguard.protocol.bundles import unbundle
+from tankguard.protocol.codec import decode, encode
 from tankguard.protocol.keys import RobotKeys
 from tankguard.protocol.messages import (
+    Bundle,
     CollisionBehavior,
     CommandError,
     RobotMode,
@@ -89,6 +91,41 @@ def test_malformed_mistyped_and_stale_commands_are_refused_and_not_applied(
     assert second.seq == 1
     assert second.mode is RobotMode.MOVE
     assert lockstep.states.handler.try_recv() is None
+
+
+def _holds_in_order(seqs: list[int], run: list[int]) -> bool:
+    return any(seqs[i : i + len(run)] == run for i in range(len(seqs) - len(run) + 1))
+
+
+def test_the_record_holds_the_commands_the_robot_received_stale_ones_too(
+    lockstep: FakeController, endpoint: str
+) -> None:
+    with client(endpoint) as session:
+        record = session.declare_subscriber(KEYS.command, zenoh.handlers.FifoChannel(256))
+        state = lockstep.state()
+        # Tick until a bundle arrives: from then on the record's subscription has reached the
+        # robot-server.
+        while record.handler.try_recv() is None:
+            assert state.seq < 5000, "no record of the commands arrived"
+            lockstep.send(state.seq)
+            state = lockstep.state()
+        malformed = b"\x00\x01\x00\x00random bytes"
+        lockstep.commands.put(malformed, attachment=lockstep.lease.attachment)
+        assert lockstep.error().error == "DecodeError"
+        lockstep.send(seq=state.seq + 40)
+        assert lockstep.error().error == "StaleCommandError"
+        sent = [state.seq + 40]
+        for _ in range(20):
+            lockstep.send(state.seq)
+            sent.append(state.seq)
+            state = lockstep.state()
+        # Ten a bundle: all but the last nine are sent by now, in the order they arrived. What
+        # did not decode is a CommandError only (decoding it here would fail the test).
+        seqs: list[int] = []
+        while not _holds_in_order(seqs, sent[:-9]):
+            bundle = receive(record, Bundle)
+            assert bundle.type_name == "tankguard_msgs/msg/TorqueCommand"
+            seqs += [decode(data, TorqueCommand).seq for _, data in unbundle(bundle)]
 
 
 def test_a_nan_command_stops_the_robot_safely_until_recovery(lockstep: FakeController) -> None:
