@@ -26,16 +26,22 @@ RECORD_BUNDLE_TICKS: Final = 10
 
 class BundledPublisher:
     """Messages of one type on key, published as a Bundle of every `count`; flush() sends the
-    rest (at the end of a run: nothing is left behind)."""
+    rest (at the end of a run: nothing is left behind). phase: the first bundle holds that many
+    fewer, so that publishers of one loop given different phases flush on different ticks."""
 
-    __slots__ = ("_count", "_log_times", "_payloads", "_publisher", "_type_name")
+    __slots__ = ("_count", "_due", "_log_times", "_payloads", "_publisher", "_type_name")
 
-    def __init__(self, session: zenoh.Session, key: str, cls: type, count: int) -> None:
+    def __init__(
+        self, session: zenoh.Session, key: str, cls: type, count: int, phase: int = 0
+    ) -> None:
         if count < 1:
             raise ValueError(f"a bundle holds at least one message, not {count}")
+        if not 0 <= phase < count:
+            raise ValueError(f"a bundle's phase is 0 to {count - 1}, not {phase}")
         self._type_name = typename_of(cls)
         self._publisher = TypedPublisher(session, key, Bundle, realtime=False)
         self._count = count
+        self._due = count - phase
         self._log_times: list[int] = []
         self._payloads: list[bytes] = []
 
@@ -47,7 +53,7 @@ class BundledPublisher:
         """Add one message already in CDR (the bytes sent or received in the loop), now."""
         self._log_times.append(time.time_ns())
         self._payloads.append(payload)
-        if len(self._payloads) >= self._count:
+        if len(self._payloads) >= self._due:
             self.flush()
 
     def flush(self) -> None:
@@ -55,3 +61,4 @@ class BundledPublisher:
         if self._payloads:
             self._publisher.put(bundle(self._type_name, self._log_times, self._payloads))
             self._log_times, self._payloads = [], []
+            self._due = self._count

@@ -255,21 +255,25 @@ class RobotServer:
             keys.loop_command, zenoh.handlers.FifoChannel(4096)
         )
         self._states = TypedPublisher(session, keys.loop_state, RobotState, realtime=True)
-        # The loop's record: only the recorder hears it, so ten ticks a message, not one.
-        self._sent_states = BundledPublisher(session, keys.state, RobotState, RECORD_BUNDLE_TICKS)
-        self._received_commands = BundledPublisher(
-            session, keys.command, TorqueCommand, RECORD_BUNDLE_TICKS
-        )
         self._errors = TypedPublisher(session, keys.command_error, CommandError, realtime=False)
+        # The loop's record and the sim's truth: only the recorder hears them, so ten ticks a
+        # message, not one; each flushes on a tick of its own (phases 0, 2, 4...), not all on one.
+        phases = iter(range(0, RECORD_BUNDLE_TICKS, 2))
+        self._sent_states = BundledPublisher(
+            session, keys.state, RobotState, RECORD_BUNDLE_TICKS, next(phases)
+        )
+        self._received_commands = BundledPublisher(
+            session, keys.command, TorqueCommand, RECORD_BUNDLE_TICKS, next(phases)
+        )
         self._truth_source = backend if isinstance(backend, GroundTruthSource) else None
-        # The ground, world and human truth, for the recorder too.
+        truths = (
+            (keys.sim_ground_truth, SimGroundTruth),
+            (keys.sim_world_truth, SimWorldTruth),
+            (keys.sim_human_truth, SimHumanTruth),
+        )
         self._truths = tuple(
-            BundledPublisher(session, key, cls, RECORD_BUNDLE_TICKS)
-            for key, cls in (
-                (keys.sim_ground_truth, SimGroundTruth),
-                (keys.sim_world_truth, SimWorldTruth),
-                (keys.sim_human_truth, SimHumanTruth),
-            )
+            BundledPublisher(session, key, cls, RECORD_BUNDLE_TICKS, phase)
+            for (key, cls), phase in zip(truths, phases, strict=True)
             if self._truth_source is not None
         )
         hand = backend.hand
