@@ -211,7 +211,15 @@ def test_sigterm_stops_up_cleanly_with_a_complete_recording(tmp_path: Path, endp
     with AnyReader([output]) as reader:
         counts = {c.topic: c.msgcount for c in reader.connections}
     assert counts[STATE_TOPIC] >= 500
-    assert abs(counts[STATE_TOPIC] - counts[COMMAND_TOPIC]) <= 1
+    # Every state the robot sent and every command it received is there: each command answers
+    # a recorded state, and only the last state can be unanswered. (The state a new lease
+    # holder is sent again is recorded twice, as it was sent; its second answer is stale.)
+    states_seqs = {decode(m.payload, RobotState).seq for m in read_messages(output, [STATE_TOPIC])}
+    answered = {
+        decode(m.payload, TorqueCommand).seq for m in read_messages(output, [COMMAND_TOPIC])
+    }
+    assert answered <= states_seqs
+    assert states_seqs - answered <= {max(states_seqs)}
 
 
 def test_a_sigkilled_recorder_is_recovered(tmp_path: Path, endpoint: str) -> None:

@@ -94,6 +94,7 @@ _GRIPPER_STATE_EVERY: Final = 10  # ticks: GripperState at 100 Hz
 # How often a clocked loop looks for its command: a fraction of its deadline, and a sleep,
 # not a spin, for the controller may share this CPU (see sleep_until).
 _COMMAND_POLL_NS: Final = 20_000
+_LOOP_END_WAIT_S: Final = 2.0  # on a signal, for the loop to end its tick (a tick: <= 1 ms)
 
 
 @dataclass(frozen=True)
@@ -247,6 +248,7 @@ class RobotServer:
         self._refusals: dict[str, int] = {}
         self._state_sent_ns = time.perf_counter_ns()  # when the last state was put
         self._ownership = Ownership()
+        self._loop_ended = threading.Event()  # run() has returned: the record is the main's
         # The loop's own wake-up (a lease began or ended while it waits for a command): a
         # session-local sample on the command key that carries this instead of a lease.
         self._wake = secrets.token_bytes(16)
@@ -491,6 +493,31 @@ class RobotServer:
 
     def run(self) -> None:
         """Wait for the awaited services, then tick until done or stopped."""
+        try:
+            self._run()
+        finally:
+            self._loop_ended.set()
+
+    def stop(self) -> None:
+        """On a signal, while the session is still open: wake the loop, let it end its tick,
+        then send the record still bundling (after the session closes it could not be)."""
+        self._wake_loop()
+        if self._loop_ended.wait(_LOOP_END_WAIT_S):
+            self._flush_record()
+        else:
+            print(
+                f"{SERVICE}: the loop did not end within {_LOOP_END_WAIT_S:.0f} s of the signal; "
+                "the record of its last ticks is not sent",
+                file=sys.stderr,
+                flush=True,
+            )
+
+    def _flush_record(self) -> None:
+        for publisher in (self._sent_states, self._received_commands, *self._truths):
+            with contextlib.suppress(zenoh.ZError):  # a session closed under it
+                publisher.flush()
+
+    def _run(self) -> None:
         self._runtime.announce_alive()
         self._await_services()
         if self._runtime.stop.is_set():
@@ -640,11 +667,10 @@ class RobotServer:
         )
 
     def close(self) -> None:
-        """Send the record still bundling; report late commands of a real-time run; write the
-        stats file, if asked for."""
-        for publisher in (self._sent_states, self._received_commands, *self._truths):
-            with contextlib.suppress(zenoh.ZError):  # a session closed under it
-                publisher.flush()
+        """Send the record still bundling (once the loop has ended: it owns it till then);
+        report late commands of a real-time run; write the stats file, if asked for."""
+        if self._loop_ended.is_set():
+            self._flush_record()
         if self._config.mode is TimingMode.REALTIME:
             print(
                 f"{SERVICE}: {self.stats.ticks} ticks, {self.stats.late} late commands "
@@ -665,6 +691,6 @@ def main(config: RobotServerConfig) -> int:
     with ServiceRuntime(SERVICE, config.robot_name, config.transport) as runtime:
         server = RobotServer(runtime, backend, config)
         try:
-            return runtime.run(server.run)
+            return runtime.run(server.run, before_close=server.stop)
         finally:
             server.close()
