@@ -2,10 +2,8 @@
 
 from __future__ import annotations
 
-import random
 import select
 import signal
-import socket
 import subprocess
 import sys
 import time
@@ -23,9 +21,9 @@ from tankguard.recording import read_messages
 from tankguard.services import launcher
 from tankguard.services.lease_client import RobotLease
 from tankguard.services.queries import read_answer
+from tests.support.fci import free_robot_address
 from tests.support.stack import client, receive, run_stack, service, stop, tankguard_command
 
-_FCI_PORTS = (1337, 1338)  # the robot's and the hand's
 _START_S = 30.0
 STATE_TOPIC = "tankguard/panda/state"
 LOOP_STATE = "tankguard/panda/@loop/state"  # what the controller hears, every tick
@@ -33,24 +31,10 @@ COMMAND_TOPIC = "tankguard/panda/command"
 TICKS = 2000
 
 
-def _free_robot_address() -> str:
-    """A loopback address where no FCI port is taken (not 127.0.0.1: a robot may be there)."""
-    for _ in range(100):
-        address = ".".join(["127", *(str(random.randint(2, 254)) for _ in range(3))])
-        try:
-            for port in _FCI_PORTS:
-                with socket.socket() as probe:
-                    probe.bind((address, port))
-        except OSError:
-            continue
-        return address
-    raise AssertionError("no free loopback address for an FCI peer")
-
-
 @pytest.fixture(scope="module")
 def franky_sim() -> Iterator[str]:
     """franky-sim's MuJoCo robot and hand on a free loopback address; killed at the end."""
-    address = _free_robot_address()
+    address = free_robot_address()
     command = [sys.executable, "-m", "franky_sim.run_server", "-s", "mujoco", "--hostname", address]
     process = subprocess.Popen(command, stdout=subprocess.PIPE, text=True)
     assert process.stdout is not None
@@ -105,7 +89,7 @@ def test_the_bridge_runs_the_hold_on_the_robots_clock(
 
 
 def test_no_robot_at_the_address_is_named_at_once() -> None:
-    address = _free_robot_address()
+    address = free_robot_address()
     # At once: no retries and no connection timeout to sit out, which would outlast this bound.
     result = subprocess.run(
         tankguard_command("robot-server", "--robot", "fci", "--robot-ip", address),

@@ -236,6 +236,14 @@ def _recorder(args: argparse.Namespace) -> int:
     return recorder.main(config)
 
 
+def _fci_server(args: argparse.Namespace) -> int:
+    from tankguard.services.fci_wire import server
+    from tankguard.sim_robot.config import SimConfig
+
+    sim = SimConfig.from_mapping({} if args.seed is None else {"seed": args.seed})
+    return server.main(server.FciWireConfig(address=args.address, seconds=args.seconds, sim=sim))
+
+
 def _replay(args: argparse.Namespace) -> int:
     from tankguard.protocol.transport import Role
     from tankguard.services import replay
@@ -324,6 +332,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--as-fast-as-possible", action="store_true", help="no waiting (as --rate 0)")
     p.add_argument("--await", dest="await_", help="services to wait for, comma-separated")
     p.set_defaults(run=_replay)
+
+    p = sub.add_parser(
+        "fci-server", help="the emulated robot on libfranka's own wire (a robot's address)"
+    )
+    p.add_argument("--address", default="127.0.0.1", help="the robot's address (port 1337)")
+    p.add_argument("--seconds", type=float, help="end after this long (default: until Ctrl-C)")
+    p.add_argument("--seed", type=int, help="the sim's noise seed")
+    p.set_defaults(run=_fci_server)
 
     p = sub.add_parser("up", help="robot-server, controller and recorder as processes")
     p.add_argument("--config", type=Path, help="tankguard TOML file handed to every service")

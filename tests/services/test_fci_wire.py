@@ -1,0 +1,154 @@
+"""`tankguard fci-server` on loopback, against pylibfranka 0.21 itself: libfranka's own parser
+of every message is the judge of the wire."""
+
+from __future__ import annotations
+
+import select
+import socket
+import struct
+import subprocess
+import time
+from collections.abc import Iterator
+
+import numpy as np
+import pytest
+
+from tankguard.protocol.messages import ERROR_NAMES
+from tankguard.services.fci_wire.packets import HEADER, STATE_DTYPE, WIRE_ERROR_ORDER, Command
+from tankguard.sim_robot.config import SimConfig
+from tankguard.sim_robot.robot import SimRobot
+from tests.support.fci import free_robot_address
+from tests.support.stack import WAIT_S, stop, tankguard_command
+
+pf = pytest.importorskip("pylibfranka")  # the fci extra; `make` installs it
+
+_ROBOT_PORT = 1337
+
+
+def test_the_state_packet_has_libfrankas_layout() -> None:
+    assert STATE_DTYPE.itemsize == 1377
+    fields = STATE_DTYPE.fields
+    assert fields is not None
+    # Offsets of research_interface::robot::RobotState (packed).
+    for name, offset in (("m_ee", 392), ("q", 596), ("O_ddP_O", 940), ("robot_mode", 1372)):
+        assert fields[name][1] == offset, name
+
+
+def test_the_wire_names_every_error_once() -> None:
+    assert sorted(WIRE_ERROR_ORDER) == sorted(ERROR_NAMES)
+    # Not our message's order: the bits are mapped by name.
+    assert WIRE_ERROR_ORDER.index("communication_constraints_violation") == 25
+
+
+class _Server:
+    def __init__(self, process: subprocess.Popen[str], address: str) -> None:
+        self.process = process
+        self.address = address
+
+    def notices(self) -> str:
+        """What the server said on stderr since the last look (waits up to 2 s for a line)."""
+        assert self.process.stderr is not None
+        said = ""
+        while select.select([self.process.stderr], [], [], 2.0 if not said else 0.1)[0]:
+            line = self.process.stderr.readline()
+            if not line:
+                break
+            said += line
+        return said
+
+
+@pytest.fixture
+def server() -> Iterator[_Server]:
+    address = free_robot_address()
+    command = tankguard_command("fci-server", "--address", address, "--seconds", "120")
+    process = subprocess.Popen(command, stderr=subprocess.PIPE, text=True)
+    assert process.stderr is not None
+    try:
+        deadline = time.monotonic() + WAIT_S
+        while time.monotonic() < deadline and process.poll() is None:
+            ready = select.select([process.stderr], [], [], 0.5)[0]
+            if ready and "the robot is at" in process.stderr.readline():
+                break
+        else:
+            raise AssertionError(f"fci-server did not start on {address} in {WAIT_S:.0f} s")
+        yield _Server(process, address)
+    finally:
+        stop(process)
+
+
+def _robot(address: str) -> object:
+    return pf.Robot(address, pf.RealtimeConfig.kIgnore)
+
+
+def test_pylibfranka_reads_the_emulated_robot_and_its_model(server: _Server) -> None:
+    robot = _robot(server.address)
+    first = robot.read_once()
+    later = robot.read_once()
+    expected = SimRobot(SimConfig()).state
+    np.testing.assert_allclose(first.q, expected.q, atol=2e-3)  # float32 and sensor noise
+    assert first.robot_mode == pf.RobotMode.Idle
+    assert later.time.to_sec() > first.time.to_sec()
+    assert str(first.current_errors) == "[]"
+    # libfranka's own Model, built from the URDF the robot served and the hand it reports,
+    # agrees with the robot's internal model on the gravity torque.
+    model = robot.load_model()
+    ours = SimRobot(SimConfig()).model.gravity_torque(np.asarray(first.q, dtype=np.float64))
+    np.testing.assert_allclose(model.gravity(first), ours, atol=0.01)
+    assert abs(first.m_total - expected.m_total) < 1e-5
+
+
+def test_settings_are_answered_and_a_bad_one_is_refused(server: _Server) -> None:
+    robot = _robot(server.address)
+    robot.set_collision_behavior([25.0] * 7, [35.0] * 7, [25.0] * 6, [35.0] * 6)
+    robot.set_joint_impedance([3000.0] * 7)
+    with pytest.raises(pf.CommandException, match="Set Joint Impedance"):
+        robot.set_joint_impedance([float("nan")] * 7)
+    robot.automatic_error_recovery()
+    assert robot.read_once().robot_mode == pf.RobotMode.Idle
+
+
+def _connect(address: str, version: int) -> socket.socket:
+    conn = socket.create_connection((address, _ROBOT_PORT), timeout=WAIT_S)
+    conn.sendall(HEADER.pack(Command.CONNECT, 0, HEADER.size + 4) + struct.pack("<HH", version, 1))
+    return conn
+
+
+def test_a_client_of_another_version_is_refused_as_the_robot_refuses_it(server: _Server) -> None:
+    with _connect(server.address, 9) as conn:
+        reply = conn.recv(64)
+    command, command_id, size = HEADER.unpack_from(reply)
+    status, version = struct.unpack_from("<BH", reply, HEADER.size)
+    assert (command, command_id, size, len(reply)) == (Command.CONNECT, 0, 15, 15)
+    assert (status, version) == (1, 10)  # kIncompatibleLibraryVersion, the robot's version
+    assert "refused a client of version 9" in server.notices()
+    # The robot serves the next client.
+    assert _robot(server.address).read_once().robot_mode == pf.RobotMode.Idle
+
+
+def test_an_unknown_command_ends_the_connection_by_name_and_the_robot_serves_on(
+    server: _Server,
+) -> None:
+    with _connect(server.address, 10) as conn:
+        assert len(conn.recv(15)) == 15
+        conn.sendall(HEADER.pack(99, 1, HEADER.size))
+        while conn.recv(4096):  # the server closes the connection
+            pass
+    assert "WireError: unknown command 99 (id 1)" in server.notices()
+    assert _robot(server.address).read_once().robot_mode == pf.RobotMode.Idle
+
+
+def test_a_wrong_setting_or_a_taken_address_is_named_at_start(server: _Server) -> None:
+    for args, named in (
+        (("--seconds", "-1"), "fci_server.seconds"),
+        (("--address", server.address, "--seconds", "5"), "cannot serve at"),
+    ):
+        result = subprocess.run(
+            tankguard_command("fci-server", *args),
+            capture_output=True,
+            text=True,
+            timeout=WAIT_S,
+            check=False,
+        )
+        assert result.returncode == 1, result.stderr
+        assert named in result.stderr
+        assert "Traceback" not in result.stderr
