@@ -152,3 +152,81 @@ def test_a_wrong_setting_or_a_taken_address_is_named_at_start(server: _Server) -
         assert result.returncode == 1, result.stderr
         assert named in result.stderr
         assert "Traceback" not in result.stderr
+
+
+def _zero() -> object:
+    return pf.Torques([0.0] * 7)
+
+
+def test_a_torque_loop_runs_and_ends_with_its_finished_flag(server: _Server) -> None:
+    robot = _robot(server.address)
+    start = np.asarray(robot.read_once().q)
+    control = robot.start_torque_control()
+    for _ in range(500):  # a joint PD holding the start (the robot adds gravity)
+        state, _ = control.readOnce()
+        tau = 200.0 * (start - np.asarray(state.q)) - 20.0 * np.asarray(state.dq)
+        control.writeOnce(pf.Torques(tau.tolist()))
+    assert state.robot_mode == pf.RobotMode.Move
+    assert state.control_command_success_rate > 0.9
+    np.testing.assert_allclose(state.q, start, atol=0.02)
+    last = _zero()
+    last.motion_finished = True
+    control.writeOnce(last)
+    del control
+    assert robot.read_once().robot_mode == pf.RobotMode.Idle
+
+
+def _read_only(control: object, ticks: int) -> None:
+    """A client that reads its states and never answers: each tick's command is lost."""
+    for _ in range(ticks):
+        control.readOnce()  # type: ignore[attr-defined]
+
+
+def test_a_client_that_stops_sending_meets_the_robots_reflex_and_recovers(
+    server: _Server,
+) -> None:
+    robot = _robot(server.address)
+    control = robot.start_torque_control()
+
+    with pytest.raises(
+        pf.ControlException, match=r'reflex! \["communication_constraints_violation"\]'
+    ):
+        _read_only(control, 1000)
+    del control
+    state = robot.read_once()
+    assert state.robot_mode == pf.RobotMode.Reflex
+    assert str(state.last_motion_errors) == '["communication_constraints_violation"]'
+    with pytest.raises(pf.CommandException, match=r'not possible in the current mode \("Reflex"\)'):
+        robot.start_torque_control()
+    robot.automatic_error_recovery()
+    assert robot.read_once().robot_mode == pf.RobotMode.Idle
+    control = robot.start_torque_control()
+    for _ in range(50):
+        state, _ = control.readOnce()
+        control.writeOnce(_zero())
+    assert state.robot_mode == pf.RobotMode.Move
+    robot.stop()  # StopMove: a safe stop, the motion preempted
+    del control
+    assert robot.read_once().robot_mode == pf.RobotMode.Idle
+    # (Told last: a client that reads nothing for a while finds its socket full of old states.)
+    assert "the robot is in a reflex" in server.notices()
+
+
+def test_a_malformed_command_datagram_is_a_lost_packet_named_once(server: _Server) -> None:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as udp:
+        udp.bind(("127.0.0.1", 0))
+        udp.settimeout(WAIT_S)
+        conn = socket.create_connection((server.address, _ROBOT_PORT), timeout=WAIT_S)
+        with conn:
+            port = udp.getsockname()[1]
+            conn.sendall(
+                HEADER.pack(Command.CONNECT, 0, HEADER.size + 4) + struct.pack("<HH", 10, port)
+            )
+            assert len(conn.recv(15)) == 15
+            state, robot = udp.recvfrom(4096)
+            assert len(state) == 1377
+            for _ in range(3):
+                udp.sendto(b"not a command", robot)
+            assert len(udp.recv(4096)) == 1377  # the robot ticks on
+            said = server.notices()
+    assert said.count("ignored a command: a command of 13 bytes, not 371") == 1

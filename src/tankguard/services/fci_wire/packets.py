@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import struct
 from enum import IntEnum
-from typing import Final
+from typing import Final, NamedTuple
 
 import numpy as np
 
@@ -21,13 +21,19 @@ from tankguard.services.fci_wire.model_urdf import EndEffector
 __all__ = [
     "HEADER",
     "LIBRARY_VERSION",
+    "MOVE_REQUEST",
+    "ROBOT_COMMAND",
     "ROBOT_PORT",
     "STATE_DTYPE",
+    "TORQUE_MOVE",
     "WIRE_ERROR_ORDER",
     "Command",
     "Header",
+    "Modes",
+    "RobotCommand",
     "WireError",
     "response",
+    "robot_command",
     "state_packet",
 ]
 
@@ -183,17 +189,51 @@ STATE_DTYPE: Final = np.dtype(
 
 _GRAVITY: Final = np.array([0.0, 0.0, -9.81])  # O_ddP_O: what libfranka's Model.gravity uses
 _IDENTITY_16: Final = np.eye(4).reshape(16)
-_MOTION_GENERATOR_IDLE: Final = 0
-_CONTROLLER_OTHER: Final = 3  # no motion: no controller of the user's runs
+
+
+class Modes(IntEnum):
+    """The state's (motion generator, controller) mode bytes, packed as one number: what a
+    client reads to know whether its motion runs."""
+
+    IDLE = 0x0003  # no motion generator (kIdle), no controller of the user's (kOther)
+    TORQUE = 0x0502  # a torque motion: no generator (kNone), kExternalController
+
+
+# A Move's request: the controller and the motion generator (Move's own numbering).
+MOVE_REQUEST: Final = struct.Struct("<II")
+TORQUE_MOVE: Final = (2, 4)  # kExternalController, kNone: start_torque_control()
+
+# research_interface::robot::RobotCommand: message_id, the motion generator's command
+# (q_c, dq_c, O_T_EE_c, O_dP_EE_c, elbow_c, valid_elbow, motion_generation_finished), the
+# controller's (tau_J_d, torque_command_finished).
+ROBOT_COMMAND: Final = struct.Struct("<Q7d7d16d6d2d??7d?")
+
+
+class RobotCommand(NamedTuple):
+    """What the robot uses of a client's UDP command in a torque motion."""
+
+    message_id: int
+    tau_j_d: tuple[float, ...]
+    finished: bool
+
+
+def robot_command(datagram: bytes) -> RobotCommand:
+    """A client's UDP command (WireError if it is not 371 bytes)."""
+    if len(datagram) != ROBOT_COMMAND.size:
+        raise WireError(f"a command of {len(datagram)} bytes, not {ROBOT_COMMAND.size}")
+    fields = ROBOT_COMMAND.unpack(datagram)
+    # message_id, then 38 doubles of the generator's, its two flags, tau_J_d, its flag.
+    motion_generation_finished, tau, torque_finished = fields[40], fields[41:48], fields[48]
+    return RobotCommand(fields[0], tau, bool(torque_finished or motion_generation_finished))
 
 
 def _error_bits(errors: Errors) -> list[bool]:
     return [getattr(errors, name) for name in WIRE_ERROR_ORDER]
 
 
-def state_packet(state: RobotState, hand: EndEffector) -> bytes:
-    """The 1377-byte UDP state of one tick of an idle robot (no motion: modes idle and other);
-    message_id = seq, so that libfranka's time (message_id ms) is the robot's."""
+def state_packet(state: RobotState, hand: EndEffector, modes: Modes = Modes.IDLE) -> bytes:
+    """The 1377-byte UDP state of one tick; message_id = seq, so that libfranka's time
+    (message_id ms) is the robot's."""
     record = np.zeros((), dtype=STATE_DTYPE)
     record["message_id"] = state.seq
     record["O_T_EE"] = state.o_t_ee
@@ -228,8 +268,8 @@ def state_packet(state: RobotState, hand: EndEffector) -> bytes:
         record[wire] = ours
     record["O_ddP_O"] = _GRAVITY
     record["O_T_EE_c"] = state.o_t_ee_d
-    record["motion_generator_mode"] = _MOTION_GENERATOR_IDLE
-    record["controller_mode"] = _CONTROLLER_OTHER
+    record["motion_generator_mode"] = modes >> 8
+    record["controller_mode"] = modes & 0xFF
     record["errors"] = _error_bits(state.current_errors)
     record["reflex_reason"] = _error_bits(state.last_motion_errors)
     record["robot_mode"] = state.robot_mode

@@ -7,11 +7,13 @@ ticks. A client of another version is refused as the robot refuses it: libfranka
 "Incompatible library version" error. A malformed or unknown message ends that client's
 connection, named on stderr; the robot holds still and waits for the next client.
 
-Served so far: Connect, GetRobotModel (the sim's own URDF, model_urdf), SetCollisionBehavior (the
-sim's thresholds), AutomaticErrorRecovery, and the setters of impedance, frames and load
-(accepted and reported). Motions are not served yet: a Move is answered "command not possible",
-so a client reads the state, loads the model and configures the robot, but cannot run a control
-loop (issue 16 builds that next).
+Served: Connect, GetRobotModel (the sim's own URDF, model_urdf), SetCollisionBehavior (the sim's
+thresholds), AutomaticErrorRecovery, the setters of impedance, frames and load (accepted and
+reported), and torque control: a Move of the external controller runs the robot on the client's
+UDP commands, each answering the state it names; a missing one is a lost packet, and twenty in a
+row end the motion in communication_constraints_violation, as any reflex of the robot ends it
+(kReflexAborted). The motion ends with the client's finished flag, StopMove, or the client's
+going away (lost, as on FCI). Motion generators (position, velocity) are refused.
 """
 
 from __future__ import annotations
@@ -27,7 +29,7 @@ from typing import Final
 import numpy as np
 
 from tankguard.backends.sim import SimBackend
-from tankguard.protocol.messages import CollisionBehavior
+from tankguard.protocol.messages import CollisionBehavior, RobotMode, RobotState, TorqueCommand
 from tankguard.protocol.robot import CONTROL_PERIOD_NS, Vector
 from tankguard.protocol.validation import number, reraised, string
 from tankguard.services.errors import ServiceConfigError, ServiceError
@@ -35,11 +37,16 @@ from tankguard.services.fci_wire.model_urdf import arm_urdf, hand_end_effector
 from tankguard.services.fci_wire.packets import (
     HEADER,
     LIBRARY_VERSION,
+    MOVE_REQUEST,
     ROBOT_PORT,
+    TORQUE_MOVE,
     Command,
     Header,
+    Modes,
+    RobotCommand,
     WireError,
     response,
+    robot_command,
     state_packet,
 )
 from tankguard.services.timing import fine_timer_slack, sleep_until
@@ -54,6 +61,11 @@ _INCOMPATIBLE_VERSION: Final = 1
 _NOT_POSSIBLE: Final = 1  # kCommandNotPossibleRejected of the plain and setter commands
 _INVALID_ARGUMENT: Final = 2  # a setter's kInvalidArgumentRejected
 _MOVE_NOT_POSSIBLE: Final = 5  # Move's kCommandNotPossibleRejected
+_MOVE_STARTED: Final = 1  # Move's kMotionStarted: its first reply
+_MOVE_PREEMPTED: Final = 2
+_MOVE_REFLEX_ABORTED: Final = 8
+_MODES_DELAY_TICKS: Final = 2
+_MAX_DATAGRAM: Final = 2048
 _ACCEPT_POLL_S: Final = 0.2  # how often a server without a client looks at its deadline
 # Setters accepted and reported, not applied: payload doubles each.
 _REPORTED_SETTERS: Final = {
@@ -106,6 +118,16 @@ def _doubles(payload: bytes, count: int, what: str) -> Vector:
     return np.frombuffer(payload, dtype="<f8", count=count).astype(np.float64)
 
 
+@dataclass
+class _Motion:
+    """A Move under way: its id (for its final reply), the first tick whose state shows it,
+    and whether the robot's motion runs."""
+
+    command_id: int
+    shown_from: int
+    running: bool = False
+
+
 class FciWireServer:
     """The robot (a SimBackend) behind FCI's TCP service port and UDP state stream."""
 
@@ -116,6 +138,9 @@ class FciWireServer:
         self._backend.end_motion(lost=False)
         self._urdf = arm_urdf().encode()
         self._hand = hand_end_effector()
+        self._motion: _Motion | None = None
+        self._malformed = 0  # UDP commands that were not RobotCommands
+        self._after_state: list[bytes] = []  # replies to send after the next state
         self._deadline = None if config.seconds is None else time.monotonic() + config.seconds
 
     def _running(self) -> bool:
@@ -172,32 +197,132 @@ class FciWireServer:
 
     def _stream(self, conn: socket.socket, udp: socket.socket, target: tuple[str, int]) -> None:
         """A state every 1 ms; the client's commands answered between ticks."""
+        udp.setblocking(False)
+        self._motion = None
+        self._after_state.clear()
         next_ns = time.perf_counter_ns()
-        while self._running():
-            state, _ = self._backend.step(None)
-            udp.sendto(state_packet(state, self._hand), target)
-            next_ns += CONTROL_PERIOD_NS
-            while (wait := next_ns - time.perf_counter_ns()) > 0:
-                readable, _, _ = select.select([conn], [], [], wait / 1e9)
-                if not readable:
-                    break
-                header, payload = _receive(conn)
-                conn.sendall(self._answer(header, payload))
-            sleep_until(next_ns)
+        try:
+            while self._running():
+                state, modes = self._tick(self._newest_command(udp))
+                udp.sendto(state_packet(state, self._hand, modes), target)
+                # The replies whose effect this state shows: a client that reads a state after
+                # one sees it.
+                for reply in self._after_state:
+                    conn.sendall(reply)
+                self._after_state.clear()
+                next_ns += CONTROL_PERIOD_NS
+                while (wait := next_ns - time.perf_counter_ns()) > 0:
+                    readable, _, _ = select.select([conn], [], [], wait / 1e9)
+                    if not readable:
+                        break
+                    header, payload = _receive(conn)
+                    if (answer := self._answer(header, payload)) is not None:
+                        conn.sendall(answer)
+                sleep_until(next_ns)
+        finally:
+            if self._motion is not None:  # the client went away in a motion: as on FCI
+                self._backend.end_motion(lost=True)
+                self._motion = None
 
-    def _answer(self, header: Header, payload: bytes) -> bytes:
+    def _newest_command(self, udp: socket.socket) -> RobotCommand | None:
+        """The newest UDP command answering the state last sent, if one came; the others are
+        late (a lost packet for the robot) or malformed (counted, told once)."""
+        newest = None
+        answering = self._backend.state.seq
+        while True:
+            try:
+                datagram = udp.recv(_MAX_DATAGRAM)
+            except BlockingIOError:
+                return newest
+            try:
+                command = robot_command(datagram)
+            except WireError as exc:
+                self._malformed += 1
+                if self._malformed == 1:
+                    _notice(f"ignored a command: {exc} (each such is a lost packet)")
+                continue
+            if command.message_id == answering:
+                newest = command
+
+    def _tick(self, command: RobotCommand | None) -> tuple[RobotState, Modes]:
+        """One step of the robot; in a motion, with the client's command (None: lost)."""
+        motion = self._motion
+        if motion is None:
+            state, _ = self._backend.step(None)
+            return state, Modes.IDLE
+        if not motion.running:
+            if self._backend.state.seq < motion.shown_from:
+                state, _ = self._backend.step(None)
+                return state, Modes.IDLE
+            self._backend.begin_motion()
+            motion.running = True
+            command = None  # it answered a state of no motion
+        torque = (
+            None
+            if command is None
+            else TorqueCommand(seq=command.message_id, tau_d=np.array(command.tau_j_d))
+        )
+        state, refusal = self._backend.step(torque)
+        if refusal is not None:
+            _notice(f"refused a command: {refusal.error}: {refusal.detail}")
+        if command is not None and command.finished:
+            self._backend.end_motion(lost=False)
+            self._end_motion(_SUCCESS)
+            return self._backend.state, Modes.IDLE
+        if state.mode is not RobotMode.MOVE:
+            self._end_motion(_MOVE_REFLEX_ABORTED)
+            return state, Modes.IDLE
+        return state, Modes.TORQUE
+
+    def _end_motion(self, status: int) -> None:
+        """The Move's final reply (its status), after the first state that shows no motion."""
+        motion = self._motion
+        if motion is not None:
+            self._after_state.append(response(Command.MOVE, motion.command_id, status))
+            self._motion = None
+
+    def _start_motion(self, command_id: int, payload: bytes) -> bytes:
+        """A torque motion, if one can start: its first reply (motion started)."""
+        if len(payload) < MOVE_REQUEST.size:
+            raise WireError(f"a Move of {len(payload)} bytes")
+        kind = MOVE_REQUEST.unpack_from(payload)
+        if self._motion is not None or kind != TORQUE_MOVE:
+            why = "a motion runs" if self._motion is not None else "only torque control is served"
+            _notice(f"a Move refused: {why}")
+            return response(Command.MOVE, command_id, _MOVE_NOT_POSSIBLE)
+        if self._backend.state.mode is RobotMode.REFLEX:
+            _notice("a Move refused: the robot is in a reflex (automatic_error_recovery first)")
+            return response(Command.MOVE, command_id, _MOVE_NOT_POSSIBLE)
+        # The state shows the motion two ticks after this reply: the client must read the
+        # reply first, or it takes it for the Move's final one.
+        self._motion = _Motion(command_id, self._backend.state.seq + _MODES_DELAY_TICKS)
+        return response(Command.MOVE, command_id, _MOVE_STARTED)
+
+    def _stop_motion(self, command_id: int) -> None:
+        """StopMove: a running motion ends in a safe stop, its Move preempted."""
+        if self._motion is not None:
+            self._backend.end_motion(lost=False)
+            self._end_motion(_MOVE_PREEMPTED)
+        self._after_state.append(response(Command.STOP_MOVE, command_id, _SUCCESS))
+
+    def _answer(self, header: Header, payload: bytes) -> bytes | None:
+        """The reply to send now; None when it goes after the next state (it changes it)."""
         command, command_id = header.command, header.command_id
         if command is Command.GET_ROBOT_MODEL:
             return response(command, command_id, _SUCCESS, self._urdf)
         if command is Command.SET_COLLISION_BEHAVIOR:
             return response(command, command_id, self._set_collision_behavior(payload))
         if command is Command.AUTOMATIC_ERROR_RECOVERY:
+            if self._motion is not None:
+                return response(command, command_id, _NOT_POSSIBLE)
             try:
                 self._backend.automatic_error_recovery()
             except ServiceError as exc:
                 _notice(f"automatic error recovery refused: {exc}")
                 return response(command, command_id, _NOT_POSSIBLE)
-            return response(command, command_id, _SUCCESS)
+            self._backend.end_motion(lost=False)  # recovered to idle: no motion runs
+            self._after_state.append(response(command, command_id, _SUCCESS))
+            return None
         if command in _REPORTED_SETTERS:
             values = _doubles(payload, _REPORTED_SETTERS[command], command.name)
             if not np.isfinite(values).all():
@@ -205,8 +330,10 @@ class FciWireServer:
             _notice(f"{command.name} accepted (reported, not emulated): {values.tolist()}")
             return response(command, command_id, _SUCCESS)
         if command is Command.MOVE:
-            _notice("a Move: motions are not served yet; answered 'command not possible'")
-            return response(command, command_id, _MOVE_NOT_POSSIBLE)
+            return self._start_motion(command_id, payload)
+        if command is Command.STOP_MOVE:
+            self._stop_motion(command_id)
+            return None
         if command is Command.CONNECT:
             raise WireError("a second Connect on one connection")
         _notice(f"{command.name} is not served; answered 'command not possible'")
