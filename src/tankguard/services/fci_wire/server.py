@@ -56,6 +56,8 @@ __all__ = ["FciWireConfig", "FciWireServer", "main"]
 
 SERVICE = "fci-server"
 _CONNECT: Final = struct.Struct("<HH")  # version, the client's UDP port
+_VERSION: Final = struct.pack("<H", LIBRARY_VERSION)  # the robot's, in its Connect reply
+_CLIENT_TIMEOUT_S: Final = 1.0  # a message begun must end within this, as libfranka's own
 _SUCCESS: Final = 0
 _INCOMPATIBLE_VERSION: Final = 1
 _NOT_POSSIBLE: Final = 1  # kCommandNotPossibleRejected of the plain and setter commands
@@ -158,6 +160,7 @@ class FciWireServer:
                 except TimeoutError:
                     continue
                 with conn:
+                    conn.settimeout(_CLIENT_TIMEOUT_S)
                     self._serve_client(conn, peer[0])
 
     def _serve_client(self, conn: socket.socket, peer: str) -> None:
@@ -179,20 +182,11 @@ class FciWireServer:
         version, udp_port = _CONNECT.unpack_from(payload)
         if version != LIBRARY_VERSION:
             conn.sendall(
-                response(
-                    Command.CONNECT,
-                    header.command_id,
-                    _INCOMPATIBLE_VERSION,
-                    struct.pack("<H", LIBRARY_VERSION),
-                )
+                response(Command.CONNECT, header.command_id, _INCOMPATIBLE_VERSION, _VERSION)
             )
             _notice(f"refused a client of version {version}: this robot speaks {LIBRARY_VERSION}")
             return None
-        conn.sendall(
-            response(
-                Command.CONNECT, header.command_id, _SUCCESS, struct.pack("<H", LIBRARY_VERSION)
-            )
-        )
+        conn.sendall(response(Command.CONNECT, header.command_id, _SUCCESS, _VERSION))
         return int(udp_port)
 
     def _stream(self, conn: socket.socket, udp: socket.socket, target: tuple[str, int]) -> None:
