@@ -37,6 +37,7 @@ bench: $(STAMP)
 	$(BIN)/tankguard bench recorder --json
 	$(BIN)/tankguard bench plan --json
 	$(BIN)/tankguard bench start --json
+	$(BIN)/tankguard bench fci-wire --json
 
 clean:
 	rm -rf $(VENV) .mypy_cache .ruff_cache .pytest_cache recordings

@@ -19,9 +19,9 @@ from tankguard.protocol.keys import RobotKeys
 from tankguard.protocol.messages import RobotMode, RobotState
 from tankguard.recording import read_messages
 from tankguard.services import launcher
+from tankguard.services.fci_wire.addresses import free_robot_address
 from tankguard.services.lease_client import RobotLease
 from tankguard.services.queries import read_answer
-from tests.support.fci import free_robot_address
 from tests.support.stack import client, receive, run_stack, service, stop, tankguard_command
 
 _START_S = 30.0

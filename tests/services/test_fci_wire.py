@@ -14,10 +14,10 @@ import numpy as np
 import pytest
 
 from tankguard.protocol.messages import ERROR_NAMES
+from tankguard.services.fci_wire.addresses import free_robot_address
 from tankguard.services.fci_wire.packets import HEADER, STATE_DTYPE, WIRE_ERROR_ORDER, Command
 from tankguard.sim_robot.config import SimConfig
 from tankguard.sim_robot.robot import SimRobot
-from tests.support.fci import free_robot_address
 from tests.support.stack import WAIT_S, stop, tankguard_command
 
 pf = pytest.importorskip("pylibfranka")  # the fci extra; `make` installs it

@@ -146,6 +146,7 @@ def _bench(args: argparse.Namespace) -> int:
     from tankguard.bench import (
         controller,
         controller_kill,
+        fci_wire,
         loop,
         recorder,
         service_start,
@@ -163,6 +164,7 @@ def _bench(args: argparse.Namespace) -> int:
         "start": service_start.run,
         "kill": controller_kill.run,
         "tick": lambda: tick_cost.run(mode=args.mode),
+        "fci-wire": fci_wire.run,
     }
     print_figures(benches[args.which]().to_json(), args.json)
     return 0
@@ -234,7 +236,17 @@ def add_parsers(sub: argparse._SubParsersAction[_Parser]) -> None:
     p = sub.add_parser("bench", help="benchmarks that print their figures")
     p.add_argument(
         "which",
-        choices=["loop", "recorder", "controller", "plan", "report", "start", "kill", "tick"],
+        choices=[
+            "loop",
+            "recorder",
+            "controller",
+            "plan",
+            "report",
+            "start",
+            "kill",
+            "tick",
+            "fci-wire",
+        ],
     )
     p.add_argument(
         "--mode", choices=["lockstep", "realtime"], default="lockstep", help="tick: the mode"

@@ -4,8 +4,13 @@ from __future__ import annotations
 
 import random
 import socket
+from typing import Final
 
-FCI_PORTS = (1337, 1338)  # the robot's and the hand's
+from tankguard.services.errors import ServiceError
+
+__all__ = ["FCI_PORTS", "free_robot_address"]
+
+FCI_PORTS: Final = (1337, 1338)  # the robot's and the hand's
 
 
 def free_robot_address() -> str:
@@ -19,4 +24,4 @@ def free_robot_address() -> str:
         except OSError:
             continue
         return address
-    raise AssertionError("no free loopback address for an FCI peer")
+    raise ServiceError("no free loopback address for an FCI peer in 100 tries")
