@@ -9,6 +9,8 @@ import struct
 import subprocess
 import time
 from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -59,8 +61,15 @@ class _Server:
 
 @pytest.fixture
 def server() -> Iterator[_Server]:
+    with _serving() as serving:
+        yield serving
+
+
+@contextmanager
+def _serving(*args: str) -> Iterator[_Server]:
+    """fci-server (with args) on a free loopback address, once it listens; stopped after."""
     address = free_robot_address()
-    command = tankguard_command("fci-server", "--address", address, "--seconds", "120")
+    command = tankguard_command("fci-server", "--address", address, "--seconds", "120", *args)
     process = subprocess.Popen(command, stderr=subprocess.PIPE, text=True)
     assert process.stderr is not None
     try:
@@ -238,3 +247,45 @@ def test_a_silent_client_times_out_and_the_robot_serves_the_next(server: _Server
         assert conn.recv(64) == b""  # the robot hangs up on a client that says nothing
     assert "TimeoutError" in server.notices()
     assert _robot(server.address).read_once().robot_mode == pf.RobotMode.Idle
+
+
+_CHEST = """
+[fci_server.sim]
+seed = 0
+[fci_server.sim.human]
+region = "chest"
+position = [0.387, 0.0, 0.487]  # 8 cm in front of the start pose's TCP
+direction = [-1.0, 0.0, 0.0]
+arrive_s = 0.0
+appear_s = 0.0
+constrained = true
+"""
+
+
+def _push(control: object, start: np.ndarray, ticks: int) -> None:
+    """A joint PD that leans the arm forward (the shoulder 0.4 rad), into what is there."""
+    target = start + np.array([0.0, 0.4, 0.0, 0.0, 0.0, 0.0, 0.0])
+    for _ in range(ticks):
+        state, _ = control.readOnce()  # type: ignore[attr-defined]
+        tau = 30.0 * (target - np.asarray(state.q)) - 10.0 * np.asarray(state.dq)
+        control.writeOnce(pf.Torques(tau.tolist()))  # type: ignore[attr-defined]
+
+
+def test_a_clamped_chest_in_the_path_trips_the_robots_reflex(tmp_path: Path) -> None:
+    config = tmp_path / "chest.toml"
+    config.write_text(_CHEST, encoding="utf-8")
+    with _serving("--config", str(config)) as server:
+        robot = _robot(server.address)
+        start = np.asarray(robot.read_once().q)
+        control = robot.start_torque_control()
+        with pytest.raises(pf.ControlException, match=r'reflex! \["(cartesian|joint)_reflex"'):
+            _push(control, start, 4000)
+        del control
+        assert robot.read_once().robot_mode == pf.RobotMode.Reflex
+    # Without the chest the same push runs its course (the reflex is the chest's).
+    with _serving() as server:
+        robot = _robot(server.address)
+        start = np.asarray(robot.read_once().q)
+        control = robot.start_torque_control()
+        _push(control, start, 1000)
+        del control

@@ -240,7 +240,11 @@ def _fci_server(args: argparse.Namespace) -> int:
     from tankguard.services.fci_wire import server
     from tankguard.sim_robot.config import SimConfig
 
-    sim = SimConfig.from_mapping({} if args.seed is None else {"seed": args.seed})
+    table = load_table(args.config, "fci_server")
+    sim_table = dict(validated_table("fci_server.sim", table.get("sim", {})))
+    if args.seed is not None:
+        sim_table["seed"] = args.seed
+    sim = SimConfig.from_mapping(sim_table)
     return server.main(server.FciWireConfig(address=args.address, seconds=args.seconds, sim=sim))
 
 
@@ -339,6 +343,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--address", default="127.0.0.1", help="the robot's address (port 1337)")
     p.add_argument("--seconds", type=float, help="end after this long (default: until Ctrl-C)")
     p.add_argument("--seed", type=int, help="the sim's noise seed")
+    p.add_argument("--config", type=Path, help="TOML file: [fci_server.sim] as [robot_server.sim]")
     p.set_defaults(run=_fci_server)
 
     p = sub.add_parser("up", help="robot-server, controller and recorder as processes")
