@@ -146,9 +146,14 @@ def test_an_unknown_command_ends_the_connection_by_name_and_the_robot_serves_on(
     assert _robot(server.address).read_once().robot_mode == pf.RobotMode.Idle
 
 
-def test_a_wrong_setting_or_a_taken_address_is_named_at_start(server: _Server) -> None:
+def test_a_wrong_setting_or_a_taken_address_is_named_at_start(
+    server: _Server, tmp_path: Path
+) -> None:
+    misspelt = tmp_path / "misspelt.toml"
+    misspelt.write_text("[fci_server.sim]\nsed = 1\n", encoding="utf-8")
     for args, named in (
         (("--seconds", "-1"), "fci_server.seconds"),
+        (("--config", str(misspelt), "--seconds", "5"), "unknown SimConfig keys ['sed']"),
         (("--address", server.address, "--seconds", "5"), "cannot serve at"),
     ):
         result = subprocess.run(
