@@ -31,10 +31,10 @@ __all__ = [
     "Header",
     "Modes",
     "RobotCommand",
+    "StatePacker",
     "WireError",
     "response",
     "robot_command",
-    "state_packet",
 ]
 
 ROBOT_PORT: Final = 1337  # libfranka's kCommandPort: fixed, as on the robot
@@ -231,47 +231,61 @@ def _error_bits(errors: Errors) -> list[bool]:
     return [getattr(errors, name) for name in WIRE_ERROR_ORDER]
 
 
-def state_packet(state: RobotState, hand: EndEffector, modes: Modes = Modes.IDLE) -> bytes:
-    """The 1377-byte UDP state of one tick; message_id = seq, so that libfranka's time
-    (message_id ms) is the robot's."""
-    record = np.zeros((), dtype=STATE_DTYPE)
-    record["message_id"] = state.seq
-    record["O_T_EE"] = state.o_t_ee
-    record["O_T_EE_d"] = state.o_t_ee_d
-    record["F_T_EE"] = state.f_t_ee
-    record["EE_T_K"] = state.ee_t_k
-    record["F_T_NE"] = state.f_t_ee  # the nominal end effector is the end effector
-    record["NE_T_EE"] = _IDENTITY_16
-    record["m_ee"] = state.m_ee
-    record["I_ee"] = hand.inertia.reshape(9, order="F")
-    record["F_x_Cee"] = hand.com
-    record["m_load"] = state.m_load
-    for wire, ours in (
-        ("tau_J", state.tau_j),
-        ("tau_J_d", state.tau_j_d),
-        ("dtau_J", state.dtau_j),
-        ("q", state.q),
-        ("q_d", state.q_d),
-        ("dq", state.dq),
-        ("dq_d", state.dq_d),
-        ("ddq_d", state.ddq_d),
-        ("joint_contact", state.joint_contact),
-        ("cartesian_contact", state.cartesian_contact),
-        ("joint_collision", state.joint_collision),
-        ("cartesian_collision", state.cartesian_collision),
-        ("tau_ext_hat_filtered", state.tau_ext_hat_filtered),
-        ("O_F_ext_hat_K", state.o_f_ext_hat_k),
-        ("K_F_ext_hat_K", state.k_f_ext_hat_k),
-        ("theta", state.theta),
-        ("dtheta", state.dtheta),
-    ):
-        record[wire] = ours
-    record["O_ddP_O"] = _GRAVITY
-    record["O_T_EE_c"] = state.o_t_ee_d
-    record["motion_generator_mode"] = modes >> 8
-    record["controller_mode"] = modes & 0xFF
-    record["errors"] = _error_bits(state.current_errors)
-    record["reflex_reason"] = _error_bits(state.last_motion_errors)
-    record["robot_mode"] = state.robot_mode
-    record["control_command_success_rate"] = state.control_command_success_rate
-    return record.tobytes()
+# Our RobotState's fields each tick, by their names on the wire.
+_PER_TICK: Final = (
+    ("O_T_EE", "o_t_ee"),
+    ("O_T_EE_d", "o_t_ee_d"),
+    ("F_T_EE", "f_t_ee"),
+    ("EE_T_K", "ee_t_k"),
+    ("F_T_NE", "f_t_ee"),  # the nominal end effector is the end effector
+    ("m_ee", "m_ee"),
+    ("m_load", "m_load"),
+    ("tau_J", "tau_j"),
+    ("tau_J_d", "tau_j_d"),
+    ("dtau_J", "dtau_j"),
+    ("q", "q"),
+    ("q_d", "q_d"),
+    ("dq", "dq"),
+    ("dq_d", "dq_d"),
+    ("ddq_d", "ddq_d"),
+    ("joint_contact", "joint_contact"),
+    ("cartesian_contact", "cartesian_contact"),
+    ("joint_collision", "joint_collision"),
+    ("cartesian_collision", "cartesian_collision"),
+    ("tau_ext_hat_filtered", "tau_ext_hat_filtered"),
+    ("O_F_ext_hat_K", "o_f_ext_hat_k"),
+    ("K_F_ext_hat_K", "k_f_ext_hat_k"),
+    ("O_T_EE_c", "o_t_ee_d"),
+    ("theta", "theta"),
+    ("dtheta", "dtheta"),
+    ("robot_mode", "robot_mode"),
+    ("control_command_success_rate", "control_command_success_rate"),
+)
+
+
+class StatePacker:
+    """The 1377-byte UDP state of each tick, in one record reused: what does not change (the
+    hand, gravity, the frames) is written once, the tick's fields each tick."""
+
+    __slots__ = ("_record",)
+
+    def __init__(self, hand: EndEffector) -> None:
+        record = np.zeros((), dtype=STATE_DTYPE)
+        record["NE_T_EE"] = _IDENTITY_16
+        record["I_ee"] = hand.inertia.reshape(9, order="F")
+        record["F_x_Cee"] = hand.com
+        record["O_ddP_O"] = _GRAVITY
+        self._record = record
+
+    def pack(self, state: RobotState, modes: Modes = Modes.IDLE) -> bytes:
+        """The tick's packet; message_id = seq, so that libfranka's time (message_id ms) is the
+        robot's."""
+        record = self._record
+        record["message_id"] = state.seq
+        for wire, ours in _PER_TICK:
+            record[wire] = getattr(state, ours)
+        record["motion_generator_mode"] = modes >> 8
+        record["controller_mode"] = modes & 0xFF
+        record["errors"] = _error_bits(state.current_errors)
+        record["reflex_reason"] = _error_bits(state.last_motion_errors)
+        return record.tobytes()

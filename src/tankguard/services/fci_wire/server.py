@@ -44,10 +44,10 @@ from tankguard.services.fci_wire.packets import (
     Header,
     Modes,
     RobotCommand,
+    StatePacker,
     WireError,
     response,
     robot_command,
-    state_packet,
 )
 from tankguard.services.timing import fine_timer_slack, sleep_until
 from tankguard.sim_robot.config import SimConfig
@@ -139,7 +139,7 @@ class FciWireServer:
         # No motion until a client starts one: the robot idles, holding its pose.
         self._backend.end_motion(lost=False)
         self._urdf = arm_urdf().encode()
-        self._hand = hand_end_effector()
+        self._packer = StatePacker(hand_end_effector())
         self._motion: _Motion | None = None
         self._malformed = 0  # UDP commands that were not RobotCommands
         self._after_state: list[bytes] = []  # replies to send after the next state
@@ -198,7 +198,7 @@ class FciWireServer:
         try:
             while self._running():
                 state, modes = self._tick(self._newest_command(udp))
-                udp.sendto(state_packet(state, self._hand, modes), target)
+                udp.sendto(self._packer.pack(state, modes), target)
                 # The replies whose effect this state shows: a client that reads a state after
                 # one sees it.
                 for reply in self._after_state:
