@@ -11,20 +11,16 @@ import zenoh
 from tankguard.protocol.bundles import unbundle
 from tankguard.protocol.codec import decode, encode
 from tankguard.protocol.messages import Bundle, TorqueCommand
-from tankguard.protocol.transport import Role, TransportConfig, open_session
 from tankguard.services.bundled_publisher import BundledPublisher
-from tests.support.stack import receive
+from tests.support.stack import hub, receive
 
 KEY = "tankguard/panda/command"
 
 
 @pytest.fixture
 def session(endpoint: str) -> Iterator[zenoh.Session]:
-    session = open_session(TransportConfig(role=Role.HUB, listen=(endpoint,)))
-    try:
+    with hub(endpoint) as session:
         yield session
-    finally:
-        session.close()
 
 
 def _command(seq: int) -> TorqueCommand:

@@ -58,7 +58,19 @@ def stop(
 
 @contextmanager
 def client(endpoint: str) -> Iterator[zenoh.Session]:
-    session = open_session(TransportConfig(role=Role.CLIENT, connect=(endpoint,)))
+    with _closing(open_session(TransportConfig(role=Role.CLIENT, connect=(endpoint,)))) as s:
+        yield s
+
+
+@contextmanager
+def hub(endpoint: str) -> Iterator[zenoh.Session]:
+    """A session listening on endpoint, as the robot-server's (its own puts reach it too)."""
+    with _closing(open_session(TransportConfig(role=Role.HUB, listen=(endpoint,)))) as s:
+        yield s
+
+
+@contextmanager
+def _closing(session: zenoh.Session) -> Iterator[zenoh.Session]:
     try:
         yield session
     finally:
