@@ -3,6 +3,8 @@ of every message is the judge of the wire."""
 
 from __future__ import annotations
 
+import contextlib
+import os
 import select
 import socket
 import struct
@@ -43,20 +45,33 @@ def test_the_wire_names_every_error_once() -> None:
 
 
 class _Server:
-    def __init__(self, process: subprocess.Popen[str], address: str) -> None:
+    """A running fci-server and what it says on stderr, read from the pipe unbuffered (a
+    buffered readline can take a second line that select then no longer sees)."""
+
+    def __init__(self, process: subprocess.Popen[bytes], address: str) -> None:
+        assert process.stderr is not None
         self.process = process
         self.address = address
+        self._fd = process.stderr.fileno()
+        self._closed = False  # the server ended: its stderr is at its end
 
-    def notices(self) -> str:
-        """What the server said on stderr since the last look (waits up to 2 s for a line)."""
-        assert self.process.stderr is not None
+    def notices(self, until: str, within_s: float = WAIT_S) -> str:
+        """What the server said since the last look, up to what has until (waiting up to
+        within_s for it) and whatever follows within 0.1 s."""
         said = ""
-        while select.select([self.process.stderr], [], [], 2.0 if not said else 0.1)[0]:
-            line = self.process.stderr.readline()
-            if not line:
-                break
-            said += line
+        deadline = time.monotonic() + within_s
+        while until not in said and time.monotonic() < deadline and not self._closed:
+            said += self._read(0.1)
+        while more := self._read(0.1):
+            said += more
         return said
+
+    def _read(self, timeout_s: float) -> str:
+        if self._closed or not select.select([self._fd], [], [], timeout_s)[0]:
+            return ""
+        data = os.read(self._fd, 65536)
+        self._closed = not data
+        return data.decode()
 
 
 @pytest.fixture
@@ -70,17 +85,12 @@ def _serving(*args: str) -> Iterator[_Server]:
     """fci-server (with args) on a free loopback address, once it listens; stopped after."""
     address = free_robot_address()
     command = tankguard_command("fci-server", "--address", address, "--seconds", "120", *args)
-    process = subprocess.Popen(command, stderr=subprocess.PIPE, text=True)
-    assert process.stderr is not None
+    process = subprocess.Popen(command, stderr=subprocess.PIPE)
     try:
-        deadline = time.monotonic() + WAIT_S
-        while time.monotonic() < deadline and process.poll() is None:
-            ready = select.select([process.stderr], [], [], 0.5)[0]
-            if ready and "the robot is at" in process.stderr.readline():
-                break
-        else:
+        serving = _Server(process, address)
+        if "the robot is at" not in serving.notices(until="the robot is at"):
             raise AssertionError(f"fci-server did not start on {address} in {WAIT_S:.0f} s")
-        yield _Server(process, address)
+        yield serving
     finally:
         stop(process)
 
@@ -129,7 +139,7 @@ def test_a_client_of_another_version_is_refused_as_the_robot_refuses_it(server: 
     status, version = struct.unpack_from("<BH", reply, HEADER.size)
     assert (command, command_id, size, len(reply)) == (Command.CONNECT, 0, 15, 15)
     assert (status, version) == (1, 10)  # kIncompatibleLibraryVersion, the robot's version
-    assert "refused a client of version 9" in server.notices()
+    assert "refused a client of version 9" in server.notices(until="refused")
     # The robot serves the next client.
     assert _robot(server.address).read_once().robot_mode == pf.RobotMode.Idle
 
@@ -142,7 +152,8 @@ def test_an_unknown_command_ends_the_connection_by_name_and_the_robot_serves_on(
         conn.sendall(HEADER.pack(99, 1, HEADER.size))
         while conn.recv(4096):  # the server closes the connection
             pass
-    assert "WireError: unknown command 99 (id 1)" in server.notices()
+    said = server.notices(until="WireError")
+    assert "WireError: unknown command 99 (id 1)" in said
     assert _robot(server.address).read_once().robot_mode == pf.RobotMode.Idle
 
 
@@ -151,9 +162,12 @@ def test_a_wrong_setting_or_a_taken_address_is_named_at_start(
 ) -> None:
     misspelt = tmp_path / "misspelt.toml"
     misspelt.write_text("[fci_server.sim]\nsed = 1\n", encoding="utf-8")
+    fast = tmp_path / "fast.toml"
+    fast.write_text('[fci_server]\nmode = "fast"\n', encoding="utf-8")
     for args, named in (
         (("--seconds", "-1"), "fci_server.seconds"),
         (("--config", str(misspelt), "--seconds", "5"), "unknown SimConfig keys ['sed']"),
+        (("--config", str(fast), "--seconds", "5"), "fci_server.mode"),
         (("--address", server.address, "--seconds", "5"), "cannot serve at"),
     ):
         result = subprocess.run(
@@ -172,17 +186,41 @@ def _zero() -> object:
     return pf.Torques([0.0] * 7)
 
 
-def test_a_torque_loop_runs_and_ends_with_its_finished_flag(server: _Server) -> None:
-    robot = _robot(server.address)
+def _hold(
+    control: object,
+    target: np.ndarray,
+    ticks: int,
+    stiffness: float = 200.0,
+    damping: float = 20.0,
+) -> list[object]:
+    """A joint PD towards target for ticks (the robot adds gravity); the states it read."""
+    states = []
+    for _ in range(ticks):
+        state, _ = control.readOnce()  # type: ignore[attr-defined]
+        states.append(state)
+        tau = stiffness * (target - np.asarray(state.q)) - damping * np.asarray(state.dq)
+        control.writeOnce(pf.Torques(tau.tolist()))  # type: ignore[attr-defined]
+    return states
+
+
+@pytest.fixture
+def lockstep_server() -> Iterator[_Server]:
+    """In a motion the robot waits for each command: this host's stalls lose none of them."""
+    with _serving("--mode", "lockstep") as serving:
+        yield serving
+
+
+def test_a_torque_loop_runs_and_ends_with_its_finished_flag(lockstep_server: _Server) -> None:
+    robot = _robot(lockstep_server.address)
     start = np.asarray(robot.read_once().q)
     control = robot.start_torque_control()
-    for _ in range(500):  # a joint PD holding the start (the robot adds gravity)
-        state, _ = control.readOnce()
-        tau = 200.0 * (start - np.asarray(state.q)) - 20.0 * np.asarray(state.dq)
-        control.writeOnce(pf.Torques(tau.tolist()))
+    states = _hold(control, start, 500)
+    state = states[-1]
     assert state.robot_mode == pf.RobotMode.Move
-    # The robot counts the commands that came in time (a busy host loses some, never most).
-    assert state.control_command_success_rate > 0.5
+    # Lock-step: one robot millisecond per command, each awaited (a lost one only when this
+    # host starved the client for 200 ms).
+    np.testing.assert_allclose(np.diff([s.time.to_sec() for s in states]), 1e-3, atol=1e-6)
+    assert state.control_command_success_rate > 0.9
     np.testing.assert_allclose(state.q, start, atol=0.02)
     last = _zero()
     last.motion_finished = True
@@ -191,15 +229,38 @@ def test_a_torque_loop_runs_and_ends_with_its_finished_flag(server: _Server) -> 
     assert robot.read_once().robot_mode == pf.RobotMode.Idle
 
 
+def test_a_stall_of_the_robots_own_slips_its_clock_and_is_told(server: _Server) -> None:
+    robot = _robot(server.address)
+    start = np.asarray(robot.read_once().q)
+    pid = server.process.pid
+    # 0.3 s into the motion the host stops the robot 200 ms (SIGSTOP): after it the robot ticks
+    # on from then, not 200 ticks back to back that no client could answer (which, before,
+    # ended the motion in communication_constraints_violation).
+    stall = subprocess.Popen(
+        ["sh", "-c", f"sleep 0.3; kill -STOP {pid}; sleep 0.2; kill -CONT {pid}"]
+    )
+    control = robot.start_torque_control()
+    with contextlib.suppress(pf.ControlException):  # a starved client may lose it anyway
+        _hold(control, start, 1000)
+    assert stall.wait(timeout=WAIT_S) == 0
+    del control
+    del robot  # the client's end: the robot tells its slips
+    assert "ticks slipped by the robot's own stalls" in server.notices(until="slipped")
+
+
 def _read_only(control: object, ticks: int) -> None:
     """A client that reads its states and never answers: each tick's command is lost."""
     for _ in range(ticks):
         control.readOnce()  # type: ignore[attr-defined]
 
 
-def test_a_client_that_stops_sending_meets_the_robots_reflex_and_recovers(
-    server: _Server,
-) -> None:
+@pytest.mark.parametrize("mode", ["realtime", "lockstep"])
+def test_a_client_that_stops_sending_meets_the_robots_reflex_and_recovers(mode: str) -> None:
+    with _serving("--mode", mode) as server:
+        _stop_sending_and_recover(server)
+
+
+def _stop_sending_and_recover(server: _Server) -> None:
     robot = _robot(server.address)
     control = robot.start_torque_control()
 
@@ -224,7 +285,7 @@ def test_a_client_that_stops_sending_meets_the_robots_reflex_and_recovers(
     del control
     assert robot.read_once().robot_mode == pf.RobotMode.Idle
     # (Told last: a client that reads nothing for a while finds its socket full of old states.)
-    assert "the robot is in a reflex" in server.notices()
+    assert "the robot is in a reflex" in server.notices(until="a Move refused")
 
 
 def test_a_malformed_command_datagram_is_a_lost_packet_named_once(server: _Server) -> None:
@@ -243,14 +304,14 @@ def test_a_malformed_command_datagram_is_a_lost_packet_named_once(server: _Serve
             for _ in range(3):
                 udp.sendto(b"not a command", robot)
             assert len(udp.recv(4096)) == 1377  # the robot ticks on
-            said = server.notices()
+            said = server.notices(until="ignored a command")
     assert said.count("ignored a command: a command of 13 bytes, not 371") == 1
 
 
 def test_a_silent_client_times_out_and_the_robot_serves_the_next(server: _Server) -> None:
     with socket.create_connection((server.address, _ROBOT_PORT), timeout=WAIT_S) as conn:
         assert conn.recv(64) == b""  # the robot hangs up on a client that says nothing
-    assert "TimeoutError" in server.notices()
+    assert "TimeoutError" in server.notices(until="connection ended")
     assert _robot(server.address).read_once().robot_mode == pf.RobotMode.Idle
 
 
@@ -268,18 +329,15 @@ constrained = true
 
 
 def _push(control: object, start: np.ndarray, ticks: int) -> None:
-    """A joint PD that leans the arm forward (the shoulder 0.4 rad), into what is there."""
+    """A soft joint PD that leans the arm forward (the shoulder 0.4 rad), into what is there."""
     target = start + np.array([0.0, 0.4, 0.0, 0.0, 0.0, 0.0, 0.0])
-    for _ in range(ticks):
-        state, _ = control.readOnce()  # type: ignore[attr-defined]
-        tau = 30.0 * (target - np.asarray(state.q)) - 10.0 * np.asarray(state.dq)
-        control.writeOnce(pf.Torques(tau.tolist()))  # type: ignore[attr-defined]
+    _hold(control, target, ticks, stiffness=30.0, damping=10.0)
 
 
 def test_a_clamped_chest_in_the_path_trips_the_robots_reflex(tmp_path: Path) -> None:
     config = tmp_path / "chest.toml"
     config.write_text(_CHEST, encoding="utf-8")
-    with _serving("--config", str(config)) as server:
+    with _serving("--config", str(config), "--mode", "lockstep") as server:
         robot = _robot(server.address)
         start = np.asarray(robot.read_once().q)
         control = robot.start_torque_control()
@@ -288,7 +346,7 @@ def test_a_clamped_chest_in_the_path_trips_the_robots_reflex(tmp_path: Path) -> 
         del control
         assert robot.read_once().robot_mode == pf.RobotMode.Reflex
     # Without the chest the same push runs its course (the reflex is the chest's).
-    with _serving() as server:
+    with _serving("--mode", "lockstep") as server:
         robot = _robot(server.address)
         start = np.asarray(robot.read_once().q)
         control = robot.start_torque_control()

@@ -244,8 +244,15 @@ def _fci_server(args: argparse.Namespace) -> int:
     sim_table = dict(validated_table("fci_server.sim", table.get("sim", {})))
     if args.seed is not None:
         sim_table["seed"] = args.seed
+    values = _settings(
+        server.FciWireConfig,
+        args,
+        "fci_server",
+        {"address": args.address, "seconds": args.seconds, "mode": args.mode},
+        nested={"sim"},
+    )
     sim = SimConfig.from_mapping(sim_table)
-    return server.main(server.FciWireConfig(address=args.address, seconds=args.seconds, sim=sim))
+    return server.main(construct(server.FciWireConfig, values | {"sim": sim}))
 
 
 def _replay(args: argparse.Namespace) -> int:
@@ -340,10 +347,17 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser(
         "fci-server", help="the emulated robot on libfranka's own wire (a robot's address)"
     )
-    p.add_argument("--address", default="127.0.0.1", help="the robot's address (port 1337)")
+    p.add_argument("--address", help="the robot's address (port 1337; default: 127.0.0.1)")
     p.add_argument("--seconds", type=float, help="end after this long (default: until Ctrl-C)")
+    p.add_argument(
+        "--mode",
+        choices=[mode.value for mode in TimingMode],
+        help="the robot's clock in a motion (default: realtime; lockstep waits for each command)",
+    )
     p.add_argument("--seed", type=int, help="the sim's noise seed")
-    p.add_argument("--config", type=Path, help="TOML file: [fci_server.sim] as [robot_server.sim]")
+    p.add_argument(
+        "--config", type=Path, help="TOML file: [fci_server] (address, seconds, mode, [.sim])"
+    )
     p.set_defaults(run=_fci_server)
 
     p = sub.add_parser("up", help="robot-server, controller and recorder as processes")

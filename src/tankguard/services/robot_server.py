@@ -76,7 +76,7 @@ from tankguard.services.queries import (
     request_bytes,
 )
 from tankguard.services.runtime import ServiceRuntime, await_tokens
-from tankguard.services.timing import TimingMode, fine_timer_slack, sleep_until
+from tankguard.services.timing import TimingMode, fine_timer_slack, sleep_until, unstalled
 from tankguard.sim_robot.config import SimConfig
 
 __all__ = [
@@ -597,16 +597,12 @@ class RobotServer:
             next_ns = self._next_deadline(next_ns + CONTROL_PERIOD_NS)
 
     def _next_deadline(self, scheduled_ns: int) -> int:
-        """When the next tick is due: on schedule, unless the robot's own tick (a stall of
-        this host) left its controller less than half a period to answer the state just sent.
-        Then the robot slips its clock, and counts it, rather than charge its own lateness to
-        the controller as lost packets: a real robot does not stall."""
-        earliest = time.perf_counter_ns() + CONTROL_PERIOD_NS // 2
-        if scheduled_ns >= earliest:
-            return scheduled_ns
-        self.stats.slips += 1
-        self.stats.slip_ns += earliest - scheduled_ns
-        return earliest
+        """When the next tick is due (timing.unstalled), the robot's slips counted."""
+        due = unstalled(scheduled_ns, CONTROL_PERIOD_NS)
+        if due != scheduled_ns:
+            self.stats.slips += 1
+            self.stats.slip_ns += due - scheduled_ns
+        return due
 
     def _await_command(self, seq: int, deadline_ns: int) -> TorqueCommand | None:
         """The command answering tick seq if it arrives by deadline_ns, else None."""

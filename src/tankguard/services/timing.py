@@ -7,7 +7,7 @@ import ctypes
 import time
 from enum import StrEnum
 
-__all__ = ["TimingMode", "fine_timer_slack", "name_this_thread", "sleep_until"]
+__all__ = ["TimingMode", "fine_timer_slack", "name_this_thread", "sleep_until", "unstalled"]
 
 _PR_SET_NAME = 15
 _PR_SET_TIMERSLACK = 29
@@ -41,3 +41,11 @@ def sleep_until(target_ns: int) -> None:
     remaining = target_ns - time.perf_counter_ns()
     if remaining > 0:
         time.sleep(remaining / 1e9)
+
+
+def unstalled(scheduled_ns: int, period_ns: int) -> int:
+    """When a clocked robot's next tick is due: on schedule, unless the robot's own tick (a
+    stall of this host) left its controller less than half a period to answer the state just
+    sent. Then the robot slips its clock rather than charge its own lateness to the controller
+    as lost packets: a real robot does not stall."""
+    return max(scheduled_ns, time.perf_counter_ns() + period_ns // 2)

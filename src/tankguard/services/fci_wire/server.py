@@ -14,6 +14,14 @@ UDP commands, each answering the state it names; a missing one is a lost packet,
 row end the motion in communication_constraints_violation, as any reflex of the robot ends it
 (kReflexAborted). The motion ends with the client's finished flag, StopMove, or the client's
 going away (lost, as on FCI). Motion generators (position, velocity) are refused.
+
+Two clocks (mode): realtime, the robot's own 1 kHz; lockstep, where in a motion the robot waits
+for the command of each state and steps as soon as it comes, so a client runs as fast as it can
+and a busy host loses none of its commands. The wait is bounded: 200 ms after an answered tick,
+one period after a lost one, so a client that stops sending still meets the twenty-lost rule
+(in about 220 ms). Outside a motion both modes tick at 1 kHz. In real time, a tick the host made
+the robot itself late for moves the robot's clock (a slip, counted and told at the client's
+end) rather than charge the client lost packets: a real robot does not stall.
 """
 
 from __future__ import annotations
@@ -31,7 +39,7 @@ import numpy as np
 from tankguard.backends.sim import SimBackend
 from tankguard.protocol.messages import CollisionBehavior, RobotMode, RobotState, TorqueCommand
 from tankguard.protocol.robot import CONTROL_PERIOD_NS, Vector
-from tankguard.protocol.validation import number, reraised, string
+from tankguard.protocol.validation import choice, number, reraised, string
 from tankguard.services.errors import ServiceConfigError, ServiceError
 from tankguard.services.fci_wire.model_urdf import arm_urdf, hand_end_effector
 from tankguard.services.fci_wire.packets import (
@@ -49,7 +57,7 @@ from tankguard.services.fci_wire.packets import (
     response,
     robot_command,
 )
-from tankguard.services.timing import fine_timer_slack, sleep_until
+from tankguard.services.timing import TimingMode, fine_timer_slack, sleep_until, unstalled
 from tankguard.sim_robot.config import SimConfig
 
 __all__ = ["FciWireConfig", "FciWireServer", "main"]
@@ -69,6 +77,7 @@ _MOVE_REFLEX_ABORTED: Final = 8
 _MODES_DELAY_TICKS: Final = 2
 _MAX_DATAGRAM: Final = 2048
 _ACCEPT_POLL_S: Final = 0.2  # how often a server without a client looks at its deadline
+_LOCKSTEP_PATIENCE_NS: Final = 200_000_000  # lock-step's wait for a command after an answered one
 # Setters accepted and reported, not applied: payload doubles each.
 _REPORTED_SETTERS: Final = {
     Command.SET_JOINT_IMPEDANCE: 7,
@@ -82,15 +91,18 @@ _REPORTED_SETTERS: Final = {
 @dataclass(frozen=True)
 class FciWireConfig:
     """address: the robot's loopback address (the port is FCI's 1337); seconds: end after
-    this long (None: until a signal); sim: the emulated robot."""
+    this long (None: until a signal); mode: the robot's clock in a motion (the module's doc);
+    sim: the emulated robot."""
 
     address: str = "127.0.0.1"
     seconds: float | None = None
+    mode: TimingMode = TimingMode.REALTIME
     sim: SimConfig = field(default_factory=SimConfig)
 
     def __post_init__(self) -> None:
         with reraised(ServiceConfigError.from_validation):
             string("fci_server.address", self.address)
+            object.__setattr__(self, "mode", choice("fci_server.mode", self.mode, TimingMode))
             if self.seconds is not None:
                 number("fci_server.seconds", self.seconds, minimum=0.0, strict_minimum=True)
 
@@ -190,33 +202,68 @@ class FciWireServer:
         return int(udp_port)
 
     def _stream(self, conn: socket.socket, udp: socket.socket, target: tuple[str, int]) -> None:
-        """A state every 1 ms; the client's commands answered between ticks."""
+        """A state each tick; the client's commands answered between ticks."""
         udp.setblocking(False)
         self._motion = None
         self._after_state.clear()
+        slips = 0
+        answered = True
+        command: RobotCommand | None = None
         next_ns = time.perf_counter_ns()
         try:
             while self._running():
-                state, modes = self._tick(self._newest_command(udp))
+                state, modes = self._tick(command)
                 udp.sendto(self._packer.pack(state, modes), target)
                 # The replies whose effect this state shows: a client that reads a state after
                 # one sees it.
                 for reply in self._after_state:
                     conn.sendall(reply)
                 self._after_state.clear()
-                next_ns += CONTROL_PERIOD_NS
-                while (wait := next_ns - time.perf_counter_ns()) > 0:
-                    readable, _, _ = select.select([conn], [], [], wait / 1e9)
-                    if not readable:
-                        break
-                    header, payload = _receive(conn)
-                    if (answer := self._answer(header, payload)) is not None:
-                        conn.sendall(answer)
+                if self._lockstep_motion():
+                    patience = _LOCKSTEP_PATIENCE_NS if answered else CONTROL_PERIOD_NS
+                    command = self._serve_until(conn, udp, time.perf_counter_ns() + patience)
+                    answered = command is not None
+                    next_ns = time.perf_counter_ns()
+                    continue
+                scheduled_ns = next_ns + CONTROL_PERIOD_NS
+                next_ns = unstalled(scheduled_ns, CONTROL_PERIOD_NS)
+                slips += next_ns != scheduled_ns
+                self._serve_until(conn, None, next_ns)
                 sleep_until(next_ns)
+                command = self._newest_command(udp)
         finally:
             if self._motion is not None:  # the client went away in a motion: as on FCI
                 self._backend.end_motion(lost=True)
                 self._motion = None
+            if slips:
+                _notice(f"{slips} ticks slipped by the robot's own stalls (not lost packets)")
+
+    def _lockstep_motion(self) -> bool:
+        return (
+            self._config.mode is TimingMode.LOCKSTEP
+            and self._motion is not None
+            and self._motion.running
+        )
+
+    def _serve_until(
+        self, conn: socket.socket, udp: socket.socket | None, deadline_ns: int
+    ) -> RobotCommand | None:
+        """Answer the client's TCP messages until deadline_ns. With udp (lock-step), return as
+        soon as the command answering the state last sent comes, or the motion ends."""
+        sockets = [conn] if udp is None else [conn, udp]
+        while (wait := deadline_ns - time.perf_counter_ns()) > 0:
+            readable, _, _ = select.select(sockets, [], [], wait / 1e9)
+            if not readable:
+                break
+            if conn in readable:
+                header, payload = _receive(conn)
+                if (answer := self._answer(header, payload)) is not None:
+                    conn.sendall(answer)
+                if udp is not None and not self._lockstep_motion():
+                    break
+            if udp in readable and (command := self._newest_command(udp)) is not None:
+                return command
+        return None
 
     def _newest_command(self, udp: socket.socket) -> RobotCommand | None:
         """The newest UDP command answering the state last sent, if one came; the others are
