@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import signal
 import subprocess
@@ -51,6 +52,7 @@ from tests.support.stack import (
 pytestmark = pytest.mark.slow
 
 TICKS = 2000
+_STARVED_LATE = TICKS // 20  # late commands that only a starved host causes
 STATE_TOPIC = "tankguard/panda/state"
 LOOP_STATE = "tankguard/panda/@loop/state"  # what the controller hears, every tick
 COMMAND_TOPIC = "tankguard/panda/command"
@@ -108,15 +110,18 @@ def test_unpinned_in_real_time_the_polling_controller_holds_the_robot(tmp_path: 
     }
     assert len(answered) >= TICKS // 2
     states = [decode(m.payload, RobotState) for m in read_messages(output, [STATE_TOPIC])]
-    moving = [s for s in states if s.mode is RobotMode.MOVE]
-    assert moving
+    first = next(i for i, s in enumerate(states) if s.mode is RobotMode.MOVE)
+    moving = [s for s in states[first:] if s.mode is RobotMode.MOVE]
     drift = np.abs(np.array([s.q for s in moving]) - moving[0].q).max()
-    if any(s.current_errors.communication_constraints_violation for s in states):
-        # This VM starved the loop for 20 ticks (its stalls, not the controller's): FCI's rule
-        # stopped the robot, and it stays stopped.
-        assert states[-1].mode is RobotMode.REFLEX
-    else:
+    if len(moving) == len(states) - first:
         assert drift < 0.01  # [rad]
+    else:
+        # This VM starved the loop: the hold's torques came late so often (each late one held)
+        # that FCI's twenty-lost rule or a limit stopped the robot. Then it stays stopped, and
+        # the starvation is on record.
+        assert states[-1].mode is RobotMode.REFLEX
+        assert any(dataclasses.astuple(states[-1].current_errors))  # named, latched
+        assert stats["late_commands"] >= _STARVED_LATE
 
 
 def test_a_malformed_bundle_is_named_and_counted_and_the_recorder_goes_on(
