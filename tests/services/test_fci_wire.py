@@ -19,6 +19,12 @@ import pytest
 
 from tankguard.protocol.messages import ERROR_NAMES
 from tankguard.services.fci_wire.addresses import free_robot_address
+from tankguard.services.fci_wire.hand_packets import (
+    HAND_HEADER,
+    HAND_PORT,
+    HAND_VERSION,
+    HandCommand,
+)
 from tankguard.services.fci_wire.packets import HEADER, STATE_DTYPE, WIRE_ERROR_ORDER, Command
 from tankguard.sim_robot.config import SimConfig
 from tankguard.sim_robot.robot import SimRobot
@@ -352,3 +358,61 @@ def test_a_clamped_chest_in_the_path_trips_the_robots_reflex(tmp_path: Path) -> 
         control = robot.start_torque_control()
         _push(control, start, 1000)
         del control
+
+
+def test_pylibfranka_s_gripper_homes_moves_and_grasps_with_no_robot_client(server: _Server) -> None:
+    # The robot keeps its clock without a robot client: the hand's actions run and end.
+    gripper = pf.Gripper(server.address)
+    assert gripper.server_version() == HAND_VERSION
+    assert gripper.homing()
+    assert gripper.read_once().max_width == pytest.approx(0.08, abs=2e-3)
+    assert gripper.move(0.05, 0.1)
+    state = gripper.read_once()
+    assert state.width == pytest.approx(0.05, abs=2e-3)
+    assert not state.is_grasped
+    # Nothing between the fingers: the grasp ends, unsuccessful, and says why.
+    assert not gripper.grasp(0.02, 0.1, 20.0)
+    assert "nothing was grasped" in server.notices(until="unsuccessful")
+    with pytest.raises(pf.CommandException, match="Command failed"):
+        gripper.move(0.05, 10.0)  # faster than the hand goes
+    assert "the hand refused a MOVE" in server.notices(until="refused")
+    # The robot's client and the hand's at once.
+    assert _robot(server.address).read_once().robot_mode == pf.RobotMode.Idle
+    assert gripper.move(0.06, 0.1)
+
+
+def _hand_request(
+    conn: socket.socket, command: HandCommand, command_id: int, payload: bytes
+) -> None:
+    conn.sendall(HAND_HEADER.pack(command, command_id, HAND_HEADER.size + len(payload)) + payload)
+
+
+def _hand_reply(conn: socket.socket) -> tuple[int, int, int]:
+    """(command, command id, status) of the hand's next reply."""
+    data = b""
+    while len(data) < HAND_HEADER.size + 2:
+        data += conn.recv(HAND_HEADER.size + 2 - len(data))
+    command, command_id, size = HAND_HEADER.unpack_from(data)
+    assert size == HAND_HEADER.size + 2
+    return command, command_id, struct.unpack_from("<H", data, HAND_HEADER.size)[0]
+
+
+def test_the_hands_wire_preempts_refuses_versions_and_ends_a_bad_message(server: _Server) -> None:
+    with socket.create_connection((server.address, HAND_PORT), timeout=WAIT_S) as conn:
+        _hand_request(conn, HandCommand.CONNECT, 0, struct.pack("<HH", 2, 1))
+        reply = conn.recv(64)
+    assert struct.unpack_from("<HH", reply, HAND_HEADER.size) == (1, HAND_VERSION)
+    assert "refused a client of version 2" in server.notices(until="refused")
+    with socket.create_connection((server.address, HAND_PORT), timeout=WAIT_S) as conn:
+        _hand_request(conn, HandCommand.CONNECT, 0, struct.pack("<HH", HAND_VERSION, 1))
+        assert len(conn.recv(64)) == HAND_HEADER.size + 4
+        # A slow move, then a Stop: the move is aborted, the stop succeeds.
+        _hand_request(conn, HandCommand.MOVE, 1, struct.pack("<2d", 0.0, 0.001))
+        _hand_request(conn, HandCommand.STOP, 2, b"")
+        assert _hand_reply(conn) == (HandCommand.MOVE, 1, 3)  # kAborted
+        assert _hand_reply(conn) == (HandCommand.STOP, 2, 0)  # kSuccess
+        _hand_request(conn, HandCommand.GRASP, 3, b"\x00" * 8)  # 8 bytes of 40
+        while conn.recv(4096):  # the hand hangs up
+            pass
+    assert "WireError: a Grasp of 8 bytes, 40 expected" in server.notices(until="WireError")
+    assert pf.Gripper(server.address).homing()  # it serves the next client

@@ -6,7 +6,8 @@ The client, the same for both:
 2. it runs a joint PD holding its start pose for 3,000 cycles of torque control;
 3. it starts a second motion and stops sending: a robot meets that with
    communication_constraints_violation after 20 lost packets;
-4. a raw Connect of research-interface version 9, which a robot refuses.
+4. a raw Connect of research-interface version 9, which a robot refuses;
+5. the hand: homing, then a grasp of 2 cm with nothing between the fingers.
 
 The figures:
 - cycles_per_s: the torque loop's rate;
@@ -14,7 +15,9 @@ The figures:
 - silence: what the client met when it stopped sending (pylibfranka's exception, or "nothing"
   after 1,000 reads);
 - gravity_n_m: the norm of libfranka's Model.gravity at the start;
-- refuses_version_9: whether the peer refused the wrong version.
+- refuses_version_9: whether the peer refused the wrong version;
+- empty_grasp_succeeds: what franka::Gripper::grasp returned for the grasp of nothing (a real
+  hand: False).
 
 franky-sim is a test-only dependency (the dev extra): without it, its figures are absent.
 """
@@ -58,6 +61,7 @@ class PeerFigures(JsonRecord):
     silence: str
     gravity_n_m: float
     refuses_version_9: bool
+    empty_grasp_succeeds: bool
 
 
 @dataclass(frozen=True)
@@ -131,9 +135,19 @@ def _client(address: str) -> tuple[float, float, str, float]:
     return round(rate, 1), success, silence, round(gravity, 3)
 
 
+def _empty_grasp_succeeds(address: str) -> bool:
+    import pylibfranka as pf  # noqa: PLC0415 - the fci extra, only for this benchmark
+
+    gripper = pf.Gripper(address)
+    gripper.homing()
+    return bool(gripper.grasp(0.02, 0.1, 20.0))
+
+
 def _figures(address: str) -> PeerFigures:
     # The client is gone when _client returns: a robot serves one client at a time.
-    return PeerFigures(*_client(address), _refuses_version_9(address))
+    return PeerFigures(
+        *_client(address), _refuses_version_9(address), _empty_grasp_succeeds(address)
+    )
 
 
 def run() -> WireFigures:

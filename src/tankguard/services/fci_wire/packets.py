@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import struct
 from enum import IntEnum
-from typing import Final, NamedTuple
+from typing import Final, Generic, NamedTuple, TypeVar
 
 import numpy as np
 
@@ -64,22 +64,26 @@ class Command(IntEnum):
     GET_ROBOT_MODEL = 11
 
 
-class Header:
-    """A parsed TCP header: the command, its id, the payload's size."""
+_E = TypeVar("_E", bound=IntEnum)
+
+
+class Header(Generic[_E]):
+    """A parsed TCP header (the robot's layout HEADER, or the hand's): the command, its id,
+    the payload's size."""
 
     __slots__ = ("command", "command_id", "payload_size")
 
-    def __init__(self, data: bytes) -> None:
-        raw_command, self.command_id, size = HEADER.unpack(data)
-        if not HEADER.size <= size <= MAX_MESSAGE_BYTES:
+    def __init__(self, data: bytes, layout: struct.Struct, commands: type[_E]) -> None:
+        raw_command, self.command_id, size = layout.unpack(data)
+        if not layout.size <= size <= MAX_MESSAGE_BYTES:
             raise WireError(
                 f"a message of {size} bytes (header included): at most {MAX_MESSAGE_BYTES}"
             )
         try:
-            self.command = Command(raw_command)
+            self.command: _E = commands(raw_command)
         except ValueError:
             raise WireError(f"unknown command {raw_command} (id {self.command_id})") from None
-        self.payload_size = size - HEADER.size
+        self.payload_size = size - layout.size
 
 
 def response(command: Command, command_id: int, status: int, payload: bytes = b"") -> bytes:

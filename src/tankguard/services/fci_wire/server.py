@@ -1,11 +1,13 @@
-"""`tankguard fci-server`: the emulated robot on libfranka's own wire, for unmodified clients.
+"""`tankguard fci-server`: the emulated robot and its hand on libfranka's own wire, for
+unmodified clients.
 
-One client at a time connects to TCP ADDRESS:1337 (the port is libfranka's, fixed), as to a
-robot. After a Connect of research-interface version 10, the robot streams its state over UDP
-at 1 kHz of wall clock to the port the client named, and answers the client's commands between
+The robot keeps its clock from the start, clients or none. One client at a time connects to TCP
+ADDRESS:1337 (libfranka's port, fixed), as to a robot, and one to the hand's ADDRESS:1338
+(hand.py). After a Connect of research-interface version 10, the robot streams its state over
+UDP to the port the client named, a state a tick, and answers the client's commands between
 ticks. A client of another version is refused as the robot refuses it: libfranka raises its own
 "Incompatible library version" error. A malformed or unknown message ends that client's
-connection, named on stderr; the robot holds still and waits for the next client.
+connection, named on stderr; the robot holds still and serves the next client.
 
 Served: Connect, GetRobotModel (the sim's own URDF, model_urdf), SetCollisionBehavior (the sim's
 thresholds), AutomaticErrorRecovery, the setters of impedance, frames and load (accepted and
@@ -29,7 +31,6 @@ from __future__ import annotations
 import select
 import socket
 import struct
-import sys
 import time
 from dataclasses import dataclass, field
 from typing import Final
@@ -41,6 +42,15 @@ from tankguard.protocol.messages import CollisionBehavior, RobotMode, RobotState
 from tankguard.protocol.robot import CONTROL_PERIOD_NS, Vector
 from tankguard.protocol.validation import choice, number, reraised, string
 from tankguard.services.errors import ServiceConfigError, ServiceError
+from tankguard.services.fci_wire.connection import handshake, notice, receive_message
+from tankguard.services.fci_wire.hand import HandSession
+from tankguard.services.fci_wire.hand_packets import (
+    HAND_HEADER,
+    HAND_PORT,
+    HAND_VERSION,
+    HandCommand,
+    hand_response,
+)
 from tankguard.services.fci_wire.model_urdf import arm_urdf, hand_end_effector
 from tankguard.services.fci_wire.packets import (
     HEADER,
@@ -62,12 +72,10 @@ from tankguard.sim_robot.config import SimConfig
 
 __all__ = ["FciWireConfig", "FciWireServer", "main"]
 
-SERVICE = "fci-server"
-_CONNECT: Final = struct.Struct("<HH")  # version, the client's UDP port
 _VERSION: Final = struct.pack("<H", LIBRARY_VERSION)  # the robot's, in its Connect reply
-_CLIENT_TIMEOUT_S: Final = 1.0  # a message begun must end within this, as libfranka's own
+_HAND_VERSION: Final = struct.pack("<H", HAND_VERSION)
+_CLIENT_TIMEOUT_S: Final = 1.0  # a Connect, and a message begun, must come within this
 _SUCCESS: Final = 0
-_INCOMPATIBLE_VERSION: Final = 1
 _NOT_POSSIBLE: Final = 1  # kCommandNotPossibleRejected of the plain and setter commands
 _INVALID_ARGUMENT: Final = 2  # a setter's kInvalidArgumentRejected
 _MOVE_NOT_POSSIBLE: Final = 5  # Move's kCommandNotPossibleRejected
@@ -76,7 +84,6 @@ _MOVE_PREEMPTED: Final = 2
 _MOVE_REFLEX_ABORTED: Final = 8
 _MODES_DELAY_TICKS: Final = 2
 _MAX_DATAGRAM: Final = 2048
-_ACCEPT_POLL_S: Final = 0.2  # how often a server without a client looks at its deadline
 _LOCKSTEP_PATIENCE_NS: Final = 200_000_000  # lock-step's wait for a command after an answered one
 # Setters accepted and reported, not applied: payload doubles each.
 _REPORTED_SETTERS: Final = {
@@ -107,25 +114,6 @@ class FciWireConfig:
                 number("fci_server.seconds", self.seconds, minimum=0.0, strict_minimum=True)
 
 
-def _notice(text: str) -> None:
-    print(f"{SERVICE}: {text}", file=sys.stderr, flush=True)
-
-
-def _receive_exactly(conn: socket.socket, size: int) -> bytes:
-    data = b""
-    while len(data) < size:
-        chunk = conn.recv(size - len(data))
-        if not chunk:
-            raise ConnectionError("the client closed the connection")
-        data += chunk
-    return data
-
-
-def _receive(conn: socket.socket) -> tuple[Header, bytes]:
-    header = Header(_receive_exactly(conn, HEADER.size))
-    return header, _receive_exactly(conn, header.payload_size)
-
-
 def _doubles(payload: bytes, count: int, what: str) -> Vector:
     if len(payload) < 8 * count:
         raise WireError(f"{what}: {len(payload)} bytes, {8 * count} expected")
@@ -142,8 +130,28 @@ class _Motion:
     running: bool = False
 
 
+@dataclass
+class _ArmClient:
+    """The robot's client: its TCP connection, the UDP port it named, the robot's own slips
+    since it came."""
+
+    conn: socket.socket
+    udp: socket.socket
+    target: tuple[str, int]
+    slips: int = 0
+
+
+@dataclass
+class _Pending:
+    """A connection accepted on port, its Connect not read yet (due by deadline_ns)."""
+
+    conn: socket.socket
+    port: int
+    deadline_ns: int
+
+
 class FciWireServer:
-    """The robot (a SimBackend) behind FCI's TCP service port and UDP state stream."""
+    """The robot (a SimBackend) and its hand behind FCI's TCP ports and UDP streams."""
 
     def __init__(self, config: FciWireConfig) -> None:
         self._config = config
@@ -155,88 +163,72 @@ class FciWireServer:
         self._motion: _Motion | None = None
         self._malformed = 0  # UDP commands that were not RobotCommands
         self._after_state: list[bytes] = []  # replies to send after the next state
+        self._arm: _ArmClient | None = None
+        self._hand: HandSession | None = None
+        self._pending: list[_Pending] = []
+        self._listeners: dict[socket.socket, int] = {}
         self._deadline = None if config.seconds is None else time.monotonic() + config.seconds
 
     def _running(self) -> bool:
         return self._deadline is None or time.monotonic() < self._deadline
 
     def serve(self) -> None:
-        """Serve clients one after another until the deadline."""
+        """Tick and serve clients until the deadline."""
         fine_timer_slack()
-        with socket.create_server((self._config.address, ROBOT_PORT)) as listener:
-            listener.settimeout(_ACCEPT_POLL_S)
-            _notice(f"the robot is at {self._config.address}:{ROBOT_PORT}")
-            while self._running():
-                try:
-                    conn, peer = listener.accept()
-                except TimeoutError:
-                    continue
-                with conn:
-                    conn.settimeout(_CLIENT_TIMEOUT_S)
-                    self._serve_client(conn, peer[0])
+        address = self._config.address
+        with (
+            socket.create_server((address, ROBOT_PORT)) as arm_listener,
+            socket.create_server((address, HAND_PORT)) as hand_listener,
+        ):
+            self._listeners = {arm_listener: ROBOT_PORT, hand_listener: HAND_PORT}
+            notice(f"the robot is at {address}:{ROBOT_PORT}, its hand at {address}:{HAND_PORT}")
+            try:
+                self._run()
+            finally:
+                self._drop_arm(None)
+                self._drop_hand(None)
+                for pending in self._pending:
+                    pending.conn.close()
 
-    def _serve_client(self, conn: socket.socket, peer: str) -> None:
-        try:
-            udp_port = self._connect(conn)
-            if udp_port is None:
-                return
-            with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as udp:
-                udp.bind((self._config.address, 0))
-                self._stream(conn, udp, (peer, udp_port))
-        except (WireError, ConnectionError, OSError) as exc:
-            _notice(f"the client's connection ended: {type(exc).__name__}: {exc}")
-
-    def _connect(self, conn: socket.socket) -> int | None:
-        """The client's UDP port after a compatible Connect; None when refused."""
-        header, payload = _receive(conn)
-        if header.command is not Command.CONNECT or len(payload) < _CONNECT.size:
-            raise WireError(f"the first message must be a Connect, not {header.command.name}")
-        version, udp_port = _CONNECT.unpack_from(payload)
-        if version != LIBRARY_VERSION:
-            conn.sendall(
-                response(Command.CONNECT, header.command_id, _INCOMPATIBLE_VERSION, _VERSION)
-            )
-            _notice(f"refused a client of version {version}: this robot speaks {LIBRARY_VERSION}")
-            return None
-        conn.sendall(response(Command.CONNECT, header.command_id, _SUCCESS, _VERSION))
-        return int(udp_port)
-
-    def _stream(self, conn: socket.socket, udp: socket.socket, target: tuple[str, int]) -> None:
-        """A state each tick; the client's commands answered between ticks."""
-        udp.setblocking(False)
-        self._motion = None
-        self._after_state.clear()
-        slips = 0
-        answered = True
+    def _run(self) -> None:
+        """The robot's ticks; the clients' messages answered between them."""
         command: RobotCommand | None = None
+        answered = True
         next_ns = time.perf_counter_ns()
-        try:
-            while self._running():
-                state, modes = self._tick(command)
-                udp.sendto(self._packer.pack(state, modes), target)
-                # The replies whose effect this state shows: a client that reads a state after
-                # one sees it.
+        while self._running():
+            state, modes = self._tick(command)
+            self._send(state, modes)
+            if self._lockstep_motion():
+                patience = _LOCKSTEP_PATIENCE_NS if answered else CONTROL_PERIOD_NS
+                command = self._serve_until(time.perf_counter_ns() + patience, awaiting=True)
+                answered = command is not None
+                next_ns = time.perf_counter_ns()
+                continue
+            scheduled_ns = next_ns + CONTROL_PERIOD_NS
+            next_ns = unstalled(scheduled_ns, CONTROL_PERIOD_NS)
+            if self._arm is not None and next_ns != scheduled_ns:
+                self._arm.slips += 1
+            self._serve_until(next_ns, awaiting=False)
+            sleep_until(next_ns)
+            command = self._newest_command()
+
+    def _send(self, state: RobotState, modes: Modes) -> None:
+        """The tick's state to the robot's client, then the replies whose effect it shows (a
+        client that reads a state after one sees it); the hand's part of the tick."""
+        arm = self._arm
+        if arm is not None:
+            try:
+                arm.udp.sendto(self._packer.pack(state, modes), arm.target)
                 for reply in self._after_state:
-                    conn.sendall(reply)
-                self._after_state.clear()
-                if self._lockstep_motion():
-                    patience = _LOCKSTEP_PATIENCE_NS if answered else CONTROL_PERIOD_NS
-                    command = self._serve_until(conn, udp, time.perf_counter_ns() + patience)
-                    answered = command is not None
-                    next_ns = time.perf_counter_ns()
-                    continue
-                scheduled_ns = next_ns + CONTROL_PERIOD_NS
-                next_ns = unstalled(scheduled_ns, CONTROL_PERIOD_NS)
-                slips += next_ns != scheduled_ns
-                self._serve_until(conn, None, next_ns)
-                sleep_until(next_ns)
-                command = self._newest_command(udp)
-        finally:
-            if self._motion is not None:  # the client went away in a motion: as on FCI
-                self._backend.end_motion(lost=True)
-                self._motion = None
-            if slips:
-                _notice(f"{slips} ticks slipped by the robot's own stalls (not lost packets)")
+                    arm.conn.sendall(reply)
+            except OSError as exc:
+                self._drop_arm(exc)
+        self._after_state.clear()
+        if self._hand is not None:
+            try:
+                self._hand.on_tick(state.seq, state.time)
+            except OSError as exc:
+                self._drop_hand(exc)
 
     def _lockstep_motion(self) -> bool:
         return (
@@ -245,29 +237,145 @@ class FciWireServer:
             and self._motion.running
         )
 
-    def _serve_until(
-        self, conn: socket.socket, udp: socket.socket | None, deadline_ns: int
-    ) -> RobotCommand | None:
-        """Answer the client's TCP messages until deadline_ns. With udp (lock-step), return as
-        soon as the command answering the state last sent comes, or the motion ends."""
-        sockets = [conn] if udp is None else [conn, udp]
+    def _serve_until(self, deadline_ns: int, *, awaiting: bool) -> RobotCommand | None:
+        """Answer the clients until deadline_ns. Awaiting (lock-step), return as soon as the
+        command answering the state last sent comes, or the motion ends."""
+        self._expire_pending()
         while (wait := deadline_ns - time.perf_counter_ns()) > 0:
-            readable, _, _ = select.select(sockets, [], [], wait / 1e9)
+            readable, _, _ = select.select(self._watched(awaiting), [], [], wait / 1e9)
             if not readable:
                 break
-            if conn in readable:
-                header, payload = _receive(conn)
-                if (answer := self._answer(header, payload)) is not None:
-                    conn.sendall(answer)
-                if udp is not None and not self._lockstep_motion():
-                    break
-            if udp in readable and (command := self._newest_command(udp)) is not None:
-                return command
+            for sock in readable:
+                command = self._on_readable(sock)
+                if command is not None:
+                    return command
+            if awaiting and not self._lockstep_motion():
+                break
         return None
 
-    def _newest_command(self, udp: socket.socket) -> RobotCommand | None:
+    def _watched(self, awaiting: bool) -> list[socket.socket]:
+        sockets = [pending.conn for pending in self._pending]
+        taken = {pending.port for pending in self._pending}
+        taken |= {ROBOT_PORT} if self._arm is not None else set()
+        taken |= {HAND_PORT} if self._hand is not None else set()
+        sockets += [listener for listener, port in self._listeners.items() if port not in taken]
+        if self._arm is not None:
+            sockets.append(self._arm.conn)
+            if awaiting:
+                sockets.append(self._arm.udp)
+        if self._hand is not None:
+            sockets.append(self._hand.conn)
+        return sockets
+
+    def _on_readable(self, sock: socket.socket) -> RobotCommand | None:
+        """Serve one readable socket; the awaited command if it was the one that came."""
+        arm, hand = self._arm, self._hand
+        if sock in self._listeners:
+            conn, _ = sock.accept()
+            conn.settimeout(_CLIENT_TIMEOUT_S)
+            deadline_ns = time.perf_counter_ns() + int(_CLIENT_TIMEOUT_S * 1e9)
+            self._pending.append(_Pending(conn, self._listeners[sock], deadline_ns))
+        elif pending := next((p for p in self._pending if p.conn is sock), None):
+            self._pending.remove(pending)
+            self._connect(pending)
+        elif arm is not None and sock is arm.conn:
+            try:
+                header, payload = receive_message(arm.conn, HEADER, Command)
+                if (answer := self._answer(header, payload)) is not None:
+                    arm.conn.sendall(answer)
+            except (WireError, OSError) as exc:
+                self._drop_arm(exc)
+        elif arm is not None and sock is arm.udp:
+            return self._newest_command()
+        elif hand is not None and sock is hand.conn:
+            try:
+                hand.answer(*receive_message(hand.conn, HAND_HEADER, HandCommand))
+            except (WireError, OSError) as exc:
+                self._drop_hand(exc)
+        return None
+
+    def _expire_pending(self) -> None:
+        """A connection that sent no Connect in time is hung up on, as the robot does."""
+        now_ns = time.perf_counter_ns()
+        for pending in [p for p in self._pending if p.deadline_ns < now_ns]:
+            self._pending.remove(pending)
+            notice(
+                f"the client's connection ended: TimeoutError: no Connect in {_CLIENT_TIMEOUT_S} s"
+            )
+            pending.conn.close()
+
+    def _connect(self, pending: _Pending) -> None:
+        """The client's Connect: a compatible one makes it the port's client."""
+        conn = pending.conn
+        robot = pending.port == ROBOT_PORT
+        try:
+            peer = conn.getpeername()[0]
+            if robot:
+                udp_port = handshake(
+                    conn,
+                    HEADER,
+                    Command,
+                    LIBRARY_VERSION,
+                    lambda id_, status: response(Command.CONNECT, id_, status, _VERSION),
+                )
+            else:
+                udp_port = handshake(
+                    conn,
+                    HAND_HEADER,
+                    HandCommand,
+                    HAND_VERSION,
+                    lambda id_, status: hand_response(
+                        HandCommand.CONNECT, id_, status, _HAND_VERSION
+                    ),
+                )
+        except (WireError, OSError) as exc:
+            notice(f"the client's connection ended: {type(exc).__name__}: {exc}")
+            conn.close()
+            return
+        if udp_port is None:
+            conn.close()
+            return
+        udp = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        udp.bind((self._config.address, 0))
+        udp.setblocking(False)
+        if robot:
+            self._arm = _ArmClient(conn, udp, (peer, udp_port))
+        else:
+            self._hand = HandSession(self._backend.hand, conn, udp, (peer, udp_port))
+
+    def _drop_arm(self, reason: Exception | None) -> None:
+        """The robot's client is gone (reason: why, None at the server's end). In a motion,
+        the motion is lost, as on FCI."""
+        arm = self._arm
+        if arm is None:
+            return
+        self._arm = None
+        if reason is not None:
+            notice(f"the client's connection ended: {type(reason).__name__}: {reason}")
+        if arm.slips:
+            notice(f"{arm.slips} ticks slipped by the robot's own stalls (not lost packets)")
+        if self._motion is not None:
+            self._backend.end_motion(lost=True)
+            self._motion = None
+        self._after_state.clear()
+        arm.conn.close()
+        arm.udp.close()
+
+    def _drop_hand(self, reason: Exception | None) -> None:
+        hand = self._hand
+        if hand is None:
+            return
+        self._hand = None
+        if reason is not None:
+            notice(f"the hand's client left: {type(reason).__name__}: {reason}")
+        hand.close()
+
+    def _newest_command(self) -> RobotCommand | None:
         """The newest UDP command answering the state last sent, if one came; the others are
         late (a lost packet for the robot) or malformed (counted, told once)."""
+        if self._arm is None:
+            return None
+        udp = self._arm.udp
         newest = None
         answering = self._backend.state.seq
         while True:
@@ -280,7 +388,7 @@ class FciWireServer:
             except WireError as exc:
                 self._malformed += 1
                 if self._malformed == 1:
-                    _notice(f"ignored a command: {exc} (each such is a lost packet)")
+                    notice(f"ignored a command: {exc} (each such is a lost packet)")
                 continue
             if command.message_id == answering:
                 newest = command
@@ -305,7 +413,7 @@ class FciWireServer:
         )
         state, refusal = self._backend.step(torque)
         if refusal is not None:
-            _notice(f"refused a command: {refusal.error}: {refusal.detail}")
+            notice(f"refused a command: {refusal.error}: {refusal.detail}")
         if command is not None and command.finished:
             self._backend.end_motion(lost=False)
             self._end_motion(_SUCCESS)
@@ -329,10 +437,10 @@ class FciWireServer:
         kind = MOVE_REQUEST.unpack_from(payload)
         if self._motion is not None or kind != TORQUE_MOVE:
             why = "a motion runs" if self._motion is not None else "only torque control is served"
-            _notice(f"a Move refused: {why}")
+            notice(f"a Move refused: {why}")
             return response(Command.MOVE, command_id, _MOVE_NOT_POSSIBLE)
         if self._backend.state.mode is RobotMode.REFLEX:
-            _notice("a Move refused: the robot is in a reflex (automatic_error_recovery first)")
+            notice("a Move refused: the robot is in a reflex (automatic_error_recovery first)")
             return response(Command.MOVE, command_id, _MOVE_NOT_POSSIBLE)
         # The state shows the motion two ticks after this reply: the client must read the
         # reply first, or it takes it for the Move's final one.
@@ -346,7 +454,7 @@ class FciWireServer:
             self._end_motion(_MOVE_PREEMPTED)
         self._after_state.append(response(Command.STOP_MOVE, command_id, _SUCCESS))
 
-    def _answer(self, header: Header, payload: bytes) -> bytes | None:
+    def _answer(self, header: Header[Command], payload: bytes) -> bytes | None:
         """The reply to send now; None when it goes after the next state (it changes it)."""
         command, command_id = header.command, header.command_id
         if command is Command.GET_ROBOT_MODEL:
@@ -359,7 +467,7 @@ class FciWireServer:
             try:
                 self._backend.automatic_error_recovery()
             except ServiceError as exc:
-                _notice(f"automatic error recovery refused: {exc}")
+                notice(f"automatic error recovery refused: {exc}")
                 return response(command, command_id, _NOT_POSSIBLE)
             self._backend.end_motion(lost=False)  # recovered to idle: no motion runs
             self._after_state.append(response(command, command_id, _SUCCESS))
@@ -368,7 +476,7 @@ class FciWireServer:
             values = _doubles(payload, _REPORTED_SETTERS[command], command.name)
             if not np.isfinite(values).all():
                 return response(command, command_id, _INVALID_ARGUMENT)
-            _notice(f"{command.name} accepted (reported, not emulated): {values.tolist()}")
+            notice(f"{command.name} accepted (reported, not emulated): {values.tolist()}")
             return response(command, command_id, _SUCCESS)
         if command is Command.MOVE:
             return self._start_motion(command_id, payload)
@@ -377,7 +485,7 @@ class FciWireServer:
             return None
         if command is Command.CONNECT:
             raise WireError("a second Connect on one connection")
-        _notice(f"{command.name} is not served; answered 'command not possible'")
+        notice(f"{command.name} is not served; answered 'command not possible'")
         return response(command, command_id, _NOT_POSSIBLE)
 
     def _set_collision_behavior(self, payload: bytes) -> int:
@@ -391,7 +499,7 @@ class FciWireServer:
         try:
             self._backend.set_collision_behavior(behavior)
         except ValueError as exc:
-            _notice(f"SetCollisionBehavior refused: {exc}")
+            notice(f"SetCollisionBehavior refused: {exc}")
             return _INVALID_ARGUMENT
         if not (
             np.array_equal(lower_acc, lower_torque)
@@ -399,7 +507,7 @@ class FciWireServer:
             and np.array_equal(lower_force_acc, lower_force)
             and np.array_equal(upper_force_acc, upper_force)
         ):
-            _notice("SetCollisionBehavior: the acceleration phase's thresholds are not emulated")
+            notice("SetCollisionBehavior: the acceleration phase's thresholds are not emulated")
         return _SUCCESS
 
 
@@ -410,6 +518,6 @@ def main(config: FciWireConfig) -> int:
     except KeyboardInterrupt:
         return 0
     except OSError as exc:
-        _notice(f"cannot serve at {config.address}:{ROBOT_PORT}: {exc}")
+        notice(f"cannot serve at {config.address} (ports {ROBOT_PORT}, {HAND_PORT}): {exc}")
         return 1
     return 0
