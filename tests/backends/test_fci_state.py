@@ -39,13 +39,13 @@ def _stand_in() -> SimpleNamespace:
 
 def test_every_field_is_copied_under_its_lower_case_name() -> None:
     franka = _stand_in()
-    state = robot_state_from_franka(franka, seq=7, origin_ns=12_000_000_000)
+    state = robot_state_from_franka(franka, seq=7)
     for ours, theirs in FRANKA_FIELDS.items():
         np.testing.assert_array_equal(getattr(state, ours), getattr(franka, theirs))
     for name in SCALAR_FIELDS:
         assert getattr(state, name) == getattr(franka, name)
     assert state.seq == 7
-    assert state.time == 345_000_000
+    assert state.time == 12_345_000_000  # the robot's own clock
     assert state.mode is RobotMode.REFLEX
     assert state.current_errors.active() == ("joint_reflex",)
     assert state.last_motion_errors.active() == ERROR_NAMES

@@ -74,8 +74,7 @@ class FciBackend:
         self._tau = np.zeros(NUM_JOINTS)
         self._lost_in_row = 0
         self._seq = 0
-        self._origin_ns = round(first.time.to_sec() * 1e9)
-        self._state = robot_state_from_franka(first, 0, self._origin_ns)
+        self._state = robot_state_from_franka(first, 0)
 
     @property
     def hand(self) -> FciHand | None:
@@ -98,16 +97,33 @@ class FciBackend:
         if command is not None and refusal is None:
             self._tau = np.array(command.tau_d, dtype=np.float64)
             if self._control is None and self._armed:
-                self._control = self._robot.start_torque_control()
-                self._control.readOnce()  # libfranka reads before the first write
+                self._start_torque_control()
         if refusal is not None and self._control is not None:
             self._armed = False
             self.finish()
         self._count_lost(command is not None)
-        raw = self._write_and_read() if self._control is not None else self._robot.read_once()
+        try:
+            raw = self._write_and_read() if self._control is not None else self._robot.read_once()
+        except pylibfranka.NetworkException as exc:  # no state came: the robot is gone
+            raise FciError(f"the robot's connection was lost: {exc}") from exc
         self._seq += 1
-        self._state = robot_state_from_franka(raw, self._seq, self._origin_ns)
+        self._state = robot_state_from_franka(raw, self._seq)
         return self._state, refusal
+
+    def _start_torque_control(self) -> None:
+        """Torque control from the next tick; a robot that refuses it (in a reflex from an
+        earlier client, say) holds, disarmed until automatic_error_recovery."""
+        try:
+            self._control = self._robot.start_torque_control()
+            self._control.readOnce()  # libfranka reads before the first write
+        except pylibfranka.CommandException as exc:
+            self._control, self._armed = None, False
+            print(
+                f"{SERVICE}: the robot refused torque control: {exc} (it holds; recover it "
+                "with automatic_error_recovery)",
+                file=sys.stderr,
+                flush=True,
+            )
 
     def _count_lost(self, arrived: bool) -> None:
         """The bridge writes the robot a torque every tick, so the robot never sees our lost

@@ -83,10 +83,11 @@ def _errors(franka_errors: object) -> Errors:
     return Errors(*(bool(getattr(franka_errors, name)) for name in ERROR_NAMES))
 
 
-def robot_state_from_franka(state: FrankaState, seq: int, origin_ns: int = 0) -> RobotState:
+def robot_state_from_franka(state: FrankaState, seq: int) -> RobotState:
     """Our RobotState of tick seq from a libfranka RobotState.
 
-    origin_ns: the robot's time [ns] that becomes our time 0 (the server's first state).
+    time is the robot's own clock, as libfranka reports it, so that what an emulated robot
+    publishes of its sim (tankguard fci-server --connect) lines up with it.
     robot_mode keeps its number: libfranka's RobotMode and ours count alike.
     """
     fields: dict[str, object] = {
@@ -96,6 +97,6 @@ def robot_state_from_franka(state: FrankaState, seq: int, origin_ns: int = 0) ->
     fields.update({name: float(getattr(state, name)) for name in SCALAR_FIELDS})
     fields.update({name: _errors(getattr(state, name)) for name in ERRORS_FIELDS})
     fields["seq"] = seq
-    fields["time"] = round(state.time.to_sec() * 1e9) - origin_ns
+    fields["time"] = round(state.time.to_sec() * 1e9)
     fields["robot_mode"] = int(state.robot_mode.value)
     return construct(RobotState, fields)
