@@ -108,7 +108,8 @@ def test_no_robot_at_the_address_is_named_at_once() -> None:
     ("args", "expected"),
     [
         (("--robot", "fci"), "needs the robot's address: --robot-ip ADDRESS"),
-        (("--robot", "fci", "--robot-ip", "x", "--mode", "lockstep"), "not valid with robot"),
+        # Lock-step only with an emulated robot (realtime = "ignore"): a real one keeps time.
+        (("--robot", "fci", "--robot-ip", "x", "--mode", "lockstep"), "for an emulated robot"),
     ],
 )
 def test_a_wrong_fci_setting_is_named(args: tuple[str, ...], expected: str) -> None:

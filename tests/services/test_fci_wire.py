@@ -4,21 +4,16 @@ of every message is the judge of the wire."""
 from __future__ import annotations
 
 import contextlib
-import os
-import select
 import socket
 import struct
 import subprocess
-import time
 from collections.abc import Iterator
-from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from tankguard.protocol.messages import ERROR_NAMES
-from tankguard.services.fci_wire.addresses import free_robot_address
 from tankguard.services.fci_wire.hand_packets import (
     HAND_HEADER,
     HAND_PORT,
@@ -28,7 +23,8 @@ from tankguard.services.fci_wire.hand_packets import (
 from tankguard.services.fci_wire.packets import HEADER, STATE_DTYPE, WIRE_ERROR_ORDER, Command
 from tankguard.sim_robot.config import SimConfig
 from tankguard.sim_robot.robot import SimRobot
-from tests.support.stack import WAIT_S, stop, tankguard_command
+from tests.support.fci_server import FciServer, serving
+from tests.support.stack import WAIT_S, tankguard_command
 
 pf = pytest.importorskip("pylibfranka")  # the fci extra; `make` installs it
 
@@ -50,62 +46,17 @@ def test_the_wire_names_every_error_once() -> None:
     assert WIRE_ERROR_ORDER.index("communication_constraints_violation") == 25
 
 
-class _Server:
-    """A running fci-server and what it says on stderr, read from the pipe unbuffered (a
-    buffered readline can take a second line that select then no longer sees)."""
-
-    def __init__(self, process: subprocess.Popen[bytes], address: str) -> None:
-        assert process.stderr is not None
-        self.process = process
-        self.address = address
-        self._fd = process.stderr.fileno()
-        self._closed = False  # the server ended: its stderr is at its end
-
-    def notices(self, until: str, within_s: float = WAIT_S) -> str:
-        """What the server said since the last look, up to what has until (waiting up to
-        within_s for it) and whatever follows within 0.1 s."""
-        said = ""
-        deadline = time.monotonic() + within_s
-        while until not in said and time.monotonic() < deadline and not self._closed:
-            said += self._read(0.1)
-        while more := self._read(0.1):
-            said += more
-        return said
-
-    def _read(self, timeout_s: float) -> str:
-        if self._closed or not select.select([self._fd], [], [], timeout_s)[0]:
-            return ""
-        data = os.read(self._fd, 65536)
-        self._closed = not data
-        return data.decode()
-
-
 @pytest.fixture
-def server() -> Iterator[_Server]:
-    with _serving() as serving:
-        yield serving
-
-
-@contextmanager
-def _serving(*args: str) -> Iterator[_Server]:
-    """fci-server (with args) on a free loopback address, once it listens; stopped after."""
-    address = free_robot_address()
-    command = tankguard_command("fci-server", "--address", address, "--seconds", "120", *args)
-    process = subprocess.Popen(command, stderr=subprocess.PIPE)
-    try:
-        serving = _Server(process, address)
-        if "the robot is at" not in serving.notices(until="the robot is at"):
-            raise AssertionError(f"fci-server did not start on {address} in {WAIT_S:.0f} s")
-        yield serving
-    finally:
-        stop(process)
+def server() -> Iterator[FciServer]:
+    with serving() as running:
+        yield running
 
 
 def _robot(address: str) -> object:
     return pf.Robot(address, pf.RealtimeConfig.kIgnore)
 
 
-def test_pylibfranka_reads_the_emulated_robot_and_its_model(server: _Server) -> None:
+def test_pylibfranka_reads_the_emulated_robot_and_its_model(server: FciServer) -> None:
     robot = _robot(server.address)
     first = robot.read_once()
     later = robot.read_once()
@@ -122,7 +73,7 @@ def test_pylibfranka_reads_the_emulated_robot_and_its_model(server: _Server) -> 
     assert abs(first.m_total - expected.m_total) < 1e-5
 
 
-def test_settings_are_answered_and_a_bad_one_is_refused(server: _Server) -> None:
+def test_settings_are_answered_and_a_bad_one_is_refused(server: FciServer) -> None:
     robot = _robot(server.address)
     robot.set_collision_behavior([25.0] * 7, [35.0] * 7, [25.0] * 6, [35.0] * 6)
     robot.set_joint_impedance([3000.0] * 7)
@@ -138,7 +89,7 @@ def _connect(address: str, version: int) -> socket.socket:
     return conn
 
 
-def test_a_client_of_another_version_is_refused_as_the_robot_refuses_it(server: _Server) -> None:
+def test_a_client_of_another_version_is_refused_as_the_robot_refuses_it(server: FciServer) -> None:
     with _connect(server.address, 9) as conn:
         reply = conn.recv(64)
     command, command_id, size = HEADER.unpack_from(reply)
@@ -151,7 +102,7 @@ def test_a_client_of_another_version_is_refused_as_the_robot_refuses_it(server: 
 
 
 def test_an_unknown_command_ends_the_connection_by_name_and_the_robot_serves_on(
-    server: _Server,
+    server: FciServer,
 ) -> None:
     with _connect(server.address, 10) as conn:
         assert len(conn.recv(15)) == 15
@@ -164,7 +115,7 @@ def test_an_unknown_command_ends_the_connection_by_name_and_the_robot_serves_on(
 
 
 def test_a_wrong_setting_or_a_taken_address_is_named_at_start(
-    server: _Server, tmp_path: Path
+    server: FciServer, tmp_path: Path
 ) -> None:
     misspelt = tmp_path / "misspelt.toml"
     misspelt.write_text("[fci_server.sim]\nsed = 1\n", encoding="utf-8")
@@ -210,13 +161,13 @@ def _hold(
 
 
 @pytest.fixture
-def lockstep_server() -> Iterator[_Server]:
+def lockstep_server() -> Iterator[FciServer]:
     """In a motion the robot waits for each command: this host's stalls lose none of them."""
-    with _serving("--mode", "lockstep") as serving:
-        yield serving
+    with serving("--mode", "lockstep") as running:
+        yield running
 
 
-def test_a_torque_loop_runs_and_ends_with_its_finished_flag(lockstep_server: _Server) -> None:
+def test_a_torque_loop_runs_and_ends_with_its_finished_flag(lockstep_server: FciServer) -> None:
     robot = _robot(lockstep_server.address)
     start = np.asarray(robot.read_once().q)
     control = robot.start_torque_control()
@@ -235,7 +186,7 @@ def test_a_torque_loop_runs_and_ends_with_its_finished_flag(lockstep_server: _Se
     assert robot.read_once().robot_mode == pf.RobotMode.Idle
 
 
-def test_a_stall_of_the_robots_own_slips_its_clock_and_is_told(server: _Server) -> None:
+def test_a_stall_of_the_robots_own_slips_its_clock_and_is_told(server: FciServer) -> None:
     robot = _robot(server.address)
     start = np.asarray(robot.read_once().q)
     pid = server.process.pid
@@ -262,11 +213,11 @@ def _read_only(control: object, ticks: int) -> None:
 
 @pytest.mark.parametrize("mode", ["realtime", "lockstep"])
 def test_a_client_that_stops_sending_meets_the_robots_reflex_and_recovers(mode: str) -> None:
-    with _serving("--mode", mode) as server:
+    with serving("--mode", mode) as server:
         _stop_sending_and_recover(server)
 
 
-def _stop_sending_and_recover(server: _Server) -> None:
+def _stop_sending_and_recover(server: FciServer) -> None:
     robot = _robot(server.address)
     control = robot.start_torque_control()
 
@@ -294,7 +245,7 @@ def _stop_sending_and_recover(server: _Server) -> None:
     assert "the robot is in a reflex" in server.notices(until="a Move refused")
 
 
-def test_a_malformed_command_datagram_is_a_lost_packet_named_once(server: _Server) -> None:
+def test_a_malformed_command_datagram_is_a_lost_packet_named_once(server: FciServer) -> None:
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as udp:
         udp.bind(("127.0.0.1", 0))
         udp.settimeout(WAIT_S)
@@ -314,7 +265,7 @@ def test_a_malformed_command_datagram_is_a_lost_packet_named_once(server: _Serve
     assert said.count("ignored a command: a command of 13 bytes, not 371") == 1
 
 
-def test_a_silent_client_times_out_and_the_robot_serves_the_next(server: _Server) -> None:
+def test_a_silent_client_times_out_and_the_robot_serves_the_next(server: FciServer) -> None:
     with socket.create_connection((server.address, _ROBOT_PORT), timeout=WAIT_S) as conn:
         assert conn.recv(64) == b""  # the robot hangs up on a client that says nothing
     assert "TimeoutError" in server.notices(until="connection ended")
@@ -343,7 +294,7 @@ def _push(control: object, start: np.ndarray, ticks: int) -> None:
 def test_a_clamped_chest_in_the_path_trips_the_robots_reflex(tmp_path: Path) -> None:
     config = tmp_path / "chest.toml"
     config.write_text(_CHEST, encoding="utf-8")
-    with _serving("--config", str(config), "--mode", "lockstep") as server:
+    with serving("--config", str(config), "--mode", "lockstep") as server:
         robot = _robot(server.address)
         start = np.asarray(robot.read_once().q)
         control = robot.start_torque_control()
@@ -352,7 +303,7 @@ def test_a_clamped_chest_in_the_path_trips_the_robots_reflex(tmp_path: Path) -> 
         del control
         assert robot.read_once().robot_mode == pf.RobotMode.Reflex
     # Without the chest the same push runs its course (the reflex is the chest's).
-    with _serving("--mode", "lockstep") as server:
+    with serving("--mode", "lockstep") as server:
         robot = _robot(server.address)
         start = np.asarray(robot.read_once().q)
         control = robot.start_torque_control()
@@ -360,7 +311,9 @@ def test_a_clamped_chest_in_the_path_trips_the_robots_reflex(tmp_path: Path) -> 
         del control
 
 
-def test_pylibfranka_s_gripper_homes_moves_and_grasps_with_no_robot_client(server: _Server) -> None:
+def test_pylibfranka_s_gripper_homes_moves_and_grasps_with_no_robot_client(
+    server: FciServer,
+) -> None:
     # The robot keeps its clock without a robot client: the hand's actions run and end.
     gripper = pf.Gripper(server.address)
     assert gripper.server_version() == HAND_VERSION
@@ -397,7 +350,7 @@ def _hand_reply(conn: socket.socket) -> tuple[int, int, int]:
     return command, command_id, struct.unpack_from("<H", data, HAND_HEADER.size)[0]
 
 
-def test_the_hands_wire_preempts_refuses_versions_and_ends_a_bad_message(server: _Server) -> None:
+def test_the_hands_wire_preempts_refuses_versions_and_ends_a_bad_message(server: FciServer) -> None:
     with socket.create_connection((server.address, HAND_PORT), timeout=WAIT_S) as conn:
         _hand_request(conn, HandCommand.CONNECT, 0, struct.pack("<HH", 2, 1))
         reply = conn.recv(64)

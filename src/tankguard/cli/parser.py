@@ -248,7 +248,13 @@ def _fci_server(args: argparse.Namespace) -> int:
         server.FciWireConfig,
         args,
         "fci_server",
-        {"address": args.address, "seconds": args.seconds, "mode": args.mode},
+        {
+            "address": args.address,
+            "seconds": args.seconds,
+            "mode": args.mode,
+            "connect": args.connect,
+            "robot_name": args.robot_name,
+        },
         nested={"sim"},
     )
     sim = SimConfig.from_mapping(sim_table)
@@ -356,7 +362,16 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--seed", type=int, help="the sim's noise seed")
     p.add_argument(
-        "--config", type=Path, help="TOML file: [fci_server] (address, seconds, mode, [.sim])"
+        "--connect",
+        action="append",
+        metavar="ENDPOINT",
+        help="a stack's zenoh hub: publish the sim's truth there, for its recorder",
+    )
+    p.add_argument("--robot-name", help="the robot's name in the key space (default: panda)")
+    p.add_argument(
+        "--config",
+        type=Path,
+        help="TOML file: [fci_server] (address, seconds, mode, connect, robot_name, [.sim])",
     )
     p.set_defaults(run=_fci_server)
 

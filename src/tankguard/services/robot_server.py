@@ -37,7 +37,7 @@ import numpy as np
 import zenoh
 
 from tankguard.backends.errors import FciError
-from tankguard.backends.fci.config import FciConfig
+from tankguard.backends.fci.config import FciConfig, RealtimeConfig
 from tankguard.backends.kind import BackendKind
 from tankguard.backends.seam import GroundTruthSource, RobotBackend, RobotClock
 from tankguard.backends.sim import SimBackend
@@ -51,9 +51,6 @@ from tankguard.protocol.messages import (
     LeaseRequest,
     RobotMode,
     RobotState,
-    SimGroundTruth,
-    SimHumanTruth,
-    SimWorldTruth,
     TorqueCommand,
 )
 from tankguard.protocol.robot import CONTROL_PERIOD_NS
@@ -76,6 +73,7 @@ from tankguard.services.queries import (
     request_bytes,
 )
 from tankguard.services.runtime import ServiceRuntime, await_tokens
+from tankguard.services.sim_truth_publisher import SimTruthPublisher, truth_of
 from tankguard.services.timing import TimingMode, fine_timer_slack, sleep_until, unstalled
 from tankguard.sim_robot.config import SimConfig
 
@@ -94,6 +92,9 @@ _GRIPPER_STATE_EVERY: Final = 10  # ticks: GripperState at 100 Hz
 # How often a clocked loop looks for its command: a fraction of its deadline, and a sleep,
 # not a spin, for the controller may share this CPU (see sleep_until).
 _COMMAND_POLL_NS: Final = 20_000
+# Lock-step with a robot's clock (an emulated one that waits): how long a command is awaited,
+# under fci-server's own 200 ms wait.
+_CLOCKED_LOCKSTEP_WAIT_NS: Final = 100_000_000
 _LOOP_END_WAIT_S: Final = 2.0  # on a signal, for the loop to end its tick (a tick: <= 1 ms)
 
 
@@ -142,6 +143,17 @@ class RobotServerConfig:
                 f"use one of {[m.value for m in modes]}"
             )
         object.__setattr__(self, "mode", mode)
+        if (
+            self.robot is BackendKind.FCI
+            and mode is TimingMode.LOCKSTEP
+            and self.fci.realtime is not RealtimeConfig.IGNORE
+        ):
+            raise ServiceConfigError(
+                "robot_server.mode 'lockstep' with robot 'fci' is for an emulated robot that "
+                "waits for each command (tankguard fci-server --mode lockstep): a real one keeps "
+                "its clock and counts the wait as lost packets. Set [robot_server.fci] realtime "
+                "= 'ignore' to say the robot is emulated"
+            )
         if self.ticks is not None:
             with reraised(ServiceConfigError.from_validation):
                 integer("robot_server.ticks", self.ticks, minimum=1)
@@ -178,12 +190,13 @@ def _open_fci(config: RobotServerConfig) -> RobotBackend:
 
 
 # The plants a robot-server can drive, by name. A real robot keeps its own 1 kHz clock, so it
-# cannot wait in lock-step.
+# cannot wait in lock-step; fci's lock-step is for an emulated robot that waits too
+# (`tankguard fci-server --mode lockstep`), which RobotServerConfig checks as far as it can.
 BACKENDS: dict[BackendKind, Backend] = {
     BackendKind.SIM: Backend(
         lambda config: SimBackend(config.sim), (TimingMode.LOCKSTEP, TimingMode.REALTIME)
     ),
-    BackendKind.FCI: Backend(_open_fci, (TimingMode.REALTIME,)),
+    BackendKind.FCI: Backend(_open_fci, (TimingMode.REALTIME, TimingMode.LOCKSTEP)),
 }
 
 
@@ -268,15 +281,8 @@ class RobotServer:
             session, keys.command, TorqueCommand, RECORD_BUNDLE_TICKS, next(phases)
         )
         self._truth_source = backend if isinstance(backend, GroundTruthSource) else None
-        truths = (
-            (keys.sim_ground_truth, SimGroundTruth),
-            (keys.sim_world_truth, SimWorldTruth),
-            (keys.sim_human_truth, SimHumanTruth),
-        )
-        self._truths = tuple(
-            BundledPublisher(session, key, cls, RECORD_BUNDLE_TICKS, phase)
-            for (key, cls), phase in zip(truths, phases, strict=True)
-            if self._truth_source is not None
+        self._truth = (
+            None if self._truth_source is None else SimTruthPublisher(session, keys, phases)
         )
         hand = backend.hand
         self._gripper = (
@@ -442,14 +448,12 @@ class RobotServer:
     def _publish(self, state: RobotState) -> None:
         """The state first (the controller waits for it), then the sim's truth of that tick."""
         self._put_state(state)
-        source = self._truth_source
-        if source is None:
+        source, publisher = self._truth_source, self._truth
+        if source is None or publisher is None:
             return
         with self._lock:
-            truths = (source.ground_truth(), source.world_truth(), source.human_truth())
-        for publisher, truth in zip(self._truths, truths, strict=True):
-            if truth is not None:  # a scene without a world or a human
-                publisher.put(truth)
+            truth = truth_of(source)
+        publisher.put(truth)
 
     def _await_services(self) -> None:
         runtime = self._runtime
@@ -513,9 +517,11 @@ class RobotServer:
             )
 
     def _flush_record(self) -> None:
-        for publisher in (self._sent_states, self._received_commands, *self._truths):
-            with contextlib.suppress(zenoh.ZError):  # a session closed under it
-                publisher.flush()
+        with contextlib.suppress(zenoh.ZError):  # a session closed under it
+            self._sent_states.flush()
+            self._received_commands.flush()
+            if self._truth is not None:
+                self._truth.flush()
 
     def _run(self) -> None:
         self._runtime.announce_alive()
@@ -624,14 +630,17 @@ class RobotServer:
 
         Until a lease holder's first command the robot idles and its states keep coming;
         from then on, a command not there by the deadline is late and the last torque held.
+        In lock-step (an emulated robot that waits too) the deadline is 100 ms.
         """
         fine_timer_slack()
         started = False
         idle = 0
+        lockstep = self._config.mode is TimingMode.LOCKSTEP
+        wait_ns = _CLOCKED_LOCKSTEP_WAIT_NS if lockstep else clock.command_deadline_ns
         try:
             while not self._done():
                 sent_ns = time.perf_counter_ns()
-                command = self._await_command(state.seq, sent_ns + clock.command_deadline_ns)
+                command = self._await_command(state.seq, sent_ns + wait_ns)
                 if command is not None:
                     self.stats.rtt_ns.append(time.perf_counter_ns() - sent_ns)
                 if self._ownership.pending:

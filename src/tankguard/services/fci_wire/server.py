@@ -31,16 +31,22 @@ from __future__ import annotations
 import select
 import socket
 import struct
+import threading
 import time
 from dataclasses import dataclass, field
 from typing import Final
 
 import numpy as np
+import zenoh
 
 from tankguard.backends.sim import SimBackend
+from tankguard.protocol.errors import ConfigError
+from tankguard.protocol.keys import DEFAULT_ROBOT_NAME, RobotKeys
 from tankguard.protocol.messages import CollisionBehavior, RobotMode, RobotState, TorqueCommand
 from tankguard.protocol.robot import CONTROL_PERIOD_NS, Vector
+from tankguard.protocol.transport import Role, TransportConfig, open_session
 from tankguard.protocol.validation import choice, number, reraised, string
+from tankguard.services.bundled_publisher import RECORD_BUNDLE_TICKS
 from tankguard.services.errors import ServiceConfigError, ServiceError
 from tankguard.services.fci_wire.connection import handshake, notice, receive_message
 from tankguard.services.fci_wire.hand import HandSession
@@ -67,6 +73,7 @@ from tankguard.services.fci_wire.packets import (
     response,
     robot_command,
 )
+from tankguard.services.sim_truth_publisher import SimTruthPublisher, truth_of
 from tankguard.services.timing import TimingMode, fine_timer_slack, sleep_until, unstalled
 from tankguard.sim_robot.config import SimConfig
 
@@ -99,17 +106,24 @@ _REPORTED_SETTERS: Final = {
 class FciWireConfig:
     """address: the robot's loopback address (the port is FCI's 1337); seconds: end after
     this long (None: until a signal); mode: the robot's clock in a motion (the module's doc);
-    sim: the emulated robot."""
+    connect: zenoh endpoints of a stack (its hub) to publish the sim's truth on, under
+    tankguard/<robot_name>/sim/ (none: not published); sim: the emulated robot."""
 
     address: str = "127.0.0.1"
     seconds: float | None = None
     mode: TimingMode = TimingMode.REALTIME
+    connect: tuple[str, ...] = ()
+    robot_name: str = DEFAULT_ROBOT_NAME
     sim: SimConfig = field(default_factory=SimConfig)
 
     def __post_init__(self) -> None:
         with reraised(ServiceConfigError.from_validation):
             string("fci_server.address", self.address)
             object.__setattr__(self, "mode", choice("fci_server.mode", self.mode, TimingMode))
+            object.__setattr__(self, "connect", tuple(self.connect))
+            for i, endpoint in enumerate(self.connect):
+                string(f"fci_server.connect[{i}]", endpoint)
+            string("fci_server.robot_name", self.robot_name)
             if self.seconds is not None:
                 number("fci_server.seconds", self.seconds, minimum=0.0, strict_minimum=True)
 
@@ -167,6 +181,8 @@ class FciWireServer:
         self._hand: HandSession | None = None
         self._pending: list[_Pending] = []
         self._listeners: dict[socket.socket, int] = {}
+        self._truth: SimTruthPublisher | None = None  # the sim's truth, with --connect
+        self._session: zenoh.Session | None = None
         self._deadline = None if config.seconds is None else time.monotonic() + config.seconds
 
     def _running(self) -> bool:
@@ -181,6 +197,8 @@ class FciWireServer:
             socket.create_server((address, HAND_PORT)) as hand_listener,
         ):
             self._listeners = {arm_listener: ROBOT_PORT, hand_listener: HAND_PORT}
+            if self._config.connect:
+                threading.Thread(target=self._join_stack, name="join-stack", daemon=True).start()
             notice(f"the robot is at {address}:{ROBOT_PORT}, its hand at {address}:{HAND_PORT}")
             try:
                 self._run()
@@ -189,6 +207,30 @@ class FciWireServer:
                 self._drop_hand(None)
                 for pending in self._pending:
                     pending.conn.close()
+                if self._truth is not None:
+                    self._truth.flush()
+                if self._session is not None:
+                    self._session.close()
+
+    def _join_stack(self) -> None:
+        """Open the session to the stack's hub, trying until it answers: the hub may start
+        after this robot (the robot-server of `tankguard up --robot fci` reaches its robot
+        first). The sim's truth flows from then on."""
+        transport = TransportConfig(role=Role.CLIENT, connect=self._config.connect)
+        told = False
+        while self._running():
+            try:
+                session = open_session(transport)  # waits for the hub, 10 s a try
+            except ConfigError as exc:
+                if not told:
+                    notice(f"waiting for the stack's hub: {exc}")
+                told = True
+                continue
+            phases = iter(range(0, RECORD_BUNDLE_TICKS, 3))
+            self._truth = SimTruthPublisher(session, RobotKeys(self._config.robot_name), phases)
+            self._session = session
+            notice(f"the sim's truth goes to {', '.join(self._config.connect)}")
+            return
 
     def _run(self) -> None:
         """The robot's ticks; the clients' messages answered between them."""
@@ -198,6 +240,8 @@ class FciWireServer:
         while self._running():
             state, modes = self._tick(command)
             self._send(state, modes)
+            if self._truth is not None and self._arm is not None:  # the ticks a client sees
+                self._truth.put(truth_of(self._backend))
             if self._lockstep_motion():
                 patience = _LOCKSTEP_PATIENCE_NS if answered else CONTROL_PERIOD_NS
                 command = self._serve_until(time.perf_counter_ns() + patience, awaiting=True)

@@ -1,0 +1,111 @@
+"""The shipped baseline runs the peg-in-hole task through libfranka's own wire: `tankguard up
+--robot fci` (pylibfranka in the robot-server, its hand in a worker) against `tankguard
+fci-server` with the task's world, both in lock-step, recorded with the sim's truth."""
+
+from __future__ import annotations
+
+import dataclasses
+import subprocess
+from pathlib import Path
+
+import pytest
+
+from tankguard.analysis.task_verdict import task_verdict
+from tankguard.control.task_loader import default_task
+from tankguard.protocol.toml_config import dump_toml
+from tankguard.protocol.transport import free_loopback_endpoint
+from tankguard.services import launcher
+from tankguard.services.fci_wire.addresses import free_robot_address
+from tankguard.sim_robot.config import SimConfig
+from tests.support.fci_server import serving
+from tests.support.stack import WAIT_S, tankguard_command
+
+pytest.importorskip("pylibfranka")  # the fci extra; `make` installs it
+
+
+def _settings(directory: Path, address: str, law: str) -> Path:
+    """One file for fci-server and the stack: the task's world, lock-step at both ends."""
+    settings = directory / "wire.toml"
+    world = SimConfig(world=default_task().environment)
+    tables = {
+        "fci_server": {"mode": "lockstep"},
+        "fci_server.sim": dataclasses.replace(world, seed=0).to_mapping(),
+        "robot_server": {"robot": "fci", "mode": "lockstep"},
+        # "ignore": an emulated robot, on a kernel without real-time scheduling.
+        "robot_server.fci": {"robot_ip": address, "realtime": "ignore"},
+        "controller": {"law": law},
+    }
+    settings.write_text(dump_toml(tables), encoding="utf-8")
+    return settings
+
+
+@pytest.mark.slow
+def test_the_baseline_does_the_peg_in_hole_task_through_libfrankas_wire(tmp_path: Path) -> None:
+    address, endpoint = free_robot_address(), free_loopback_endpoint()
+    settings = _settings(tmp_path, address, "baseline")
+    output = tmp_path / "wire.mcap"
+    ticks = round(default_task().duration * 1000)
+    args = ("--config", str(settings), "--connect", endpoint, "--seconds", "600")
+    with serving(*args, address=address) as server:
+        stack = launcher.StackConfig(
+            ticks=ticks, output=output, endpoint=endpoint, config_file=settings, overwrite=True
+        )
+        assert launcher.main(stack) == 0
+        said = server.notices(until="connection ended")
+    assert "the sim's truth goes to" in said
+    verdict = task_verdict(output)  # the sim's truth, from fci-server, lined up in time
+    assert verdict.task_completed, verdict
+    assert not verdict.reflex
+    assert verdict.peg_grasped_at_end
+
+
+def test_a_robot_that_goes_away_is_a_named_error_of_the_robot_server(tmp_path: Path) -> None:
+    settings = tmp_path / "fci.toml"
+    with serving("--seconds", "3") as server:
+        settings.write_text(
+            f'[robot_server.fci]\nrobot_ip = "{server.address}"\nrealtime = "ignore"\n',
+            encoding="utf-8",
+        )
+        command = tankguard_command(
+            "robot-server",
+            "--robot",
+            "fci",
+            "--config",
+            str(settings),
+            "--listen",
+            free_loopback_endpoint(),
+            "--await",
+            "",
+        )
+        result = subprocess.run(
+            command, capture_output=True, text=True, timeout=WAIT_S, check=False
+        )
+    assert result.returncode == 1
+    assert "FciError: the robot's connection was lost" in result.stderr
+    assert "Traceback" not in result.stderr
+
+
+def _never_answer(control: object, ticks: int) -> None:
+    for _ in range(ticks):
+        control.readOnce()  # type: ignore[attr-defined]
+
+
+def test_a_robot_left_in_a_reflex_refuses_torque_control_and_the_stack_runs_on(
+    tmp_path: Path, capfd: pytest.CaptureFixture[str]
+) -> None:
+    import pylibfranka as pf  # noqa: PLC0415 - importorskip'd above
+
+    address, endpoint = free_robot_address(), free_loopback_endpoint()
+    settings = _settings(tmp_path, address, "hold")
+    with serving("--config", str(settings), address=address) as server:
+        robot = pf.Robot(address, pf.RealtimeConfig.kIgnore)
+        control = robot.start_torque_control()
+        with pytest.raises(pf.ControlException, match="communication_constraints_violation"):
+            _never_answer(control, 1000)
+        del control, robot  # the client leaves the robot in its reflex
+        stack = launcher.StackConfig(
+            ticks=200, output=tmp_path / "reflex.mcap", endpoint=endpoint, config_file=settings
+        )
+        assert launcher.main(stack) == 0
+        assert "a Move refused: the robot is in a reflex" in server.notices(until="a Move")
+    assert "the robot refused torque control" in capfd.readouterr().err
