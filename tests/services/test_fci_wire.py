@@ -13,14 +13,22 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tankguard.protocol.messages import ERROR_NAMES
+from tankguard.protocol.messages import ERROR_NAMES, RobotMode
 from tankguard.services.fci_wire.hand_packets import (
     HAND_HEADER,
     HAND_PORT,
     HAND_VERSION,
     HandCommand,
 )
-from tankguard.services.fci_wire.packets import HEADER, STATE_DTYPE, WIRE_ERROR_ORDER, Command
+from tankguard.services.fci_wire.packets import (
+    HEADER,
+    MOVE_REQUEST,
+    ROBOT_COMMAND,
+    STATE_DTYPE,
+    TORQUE_MOVE,
+    WIRE_ERROR_ORDER,
+    Command,
+)
 from tankguard.sim_robot.config import SimConfig
 from tankguard.sim_robot.robot import SimRobot
 from tests.support.fci_server import FciServer, serving
@@ -77,8 +85,20 @@ def test_settings_are_answered_and_a_bad_one_is_refused(server: FciServer) -> No
     robot = _robot(server.address)
     robot.set_collision_behavior([25.0] * 7, [35.0] * 7, [25.0] * 6, [35.0] * 6)
     robot.set_joint_impedance([3000.0] * 7)
+    robot.set_cartesian_impedance([3000.0] * 3 + [300.0] * 3)
+    identity = np.eye(4).reshape(16, order="F").tolist()
+    robot.set_EE(identity)
+    robot.set_K(identity)
+    robot.set_load(0.1, [0.0, 0.0, 0.05], [1e-4, 0, 0, 0, 1e-4, 0, 0, 0, 1e-4])
+    said = server.notices(until="SET_LOAD")
+    for setter in ("SET_CARTESIAN_IMPEDANCE", "SET_NE_TO_EE", "SET_EE_TO_K", "SET_LOAD"):
+        assert f"{setter} accepted (reported, not emulated)" in said
     with pytest.raises(pf.CommandException, match="Set Joint Impedance"):
         robot.set_joint_impedance([float("nan")] * 7)
+    # Motion generators are not served: the Move is refused, as a robot refuses one.
+    with pytest.raises(pf.CommandException, match="rejected"):
+        robot.start_joint_position_control(pf.ControllerMode.JointImpedance)
+    assert "only torque control is served" in server.notices(until="a Move refused")
     robot.automatic_error_recovery()
     assert robot.read_once().robot_mode == pf.RobotMode.Idle
 
@@ -369,3 +389,44 @@ def test_the_hands_wire_preempts_refuses_versions_and_ends_a_bad_message(server:
             pass
     assert "WireError: a Grasp of 8 bytes, 40 expected" in server.notices(until="WireError")
     assert pf.Gripper(server.address).homing()  # it serves the next client
+
+
+def _zero_command(message_id: int) -> bytes:
+    """A RobotCommand of zero torque answering message_id (the generator's part unused)."""
+    return ROBOT_COMMAND.pack(message_id, *([0.0] * 38), False, False, *([0.0] * 7), False)
+
+
+def test_out_of_order_commands_are_lost_packets_and_twenty_end_the_motion(
+    lockstep_server: FciServer,
+) -> None:
+    with (
+        socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as udp,
+        socket.create_connection((lockstep_server.address, _ROBOT_PORT), timeout=WAIT_S) as conn,
+    ):
+        udp.bind(("127.0.0.1", 0))
+        udp.settimeout(WAIT_S)
+        port = udp.getsockname()[1]
+        conn.sendall(
+            HEADER.pack(Command.CONNECT, 0, HEADER.size + 4) + struct.pack("<HH", 10, port)
+        )
+        assert len(conn.recv(15)) == 15
+        # libfranka's Move: the controller and generator modes, then two deviations (unused).
+        move = MOVE_REQUEST.pack(*TORQUE_MOVE) + bytes(48)
+        conn.sendall(HEADER.pack(Command.MOVE, 1, HEADER.size + len(move)) + move)
+        assert conn.recv(13) == HEADER.pack(Command.MOVE, 1, 13) + b"\x01"  # kMotionStarted
+        modes = []
+        for tick in range(100):
+            datagram, robot = udp.recvfrom(4096)
+            state = np.frombuffer(datagram, STATE_DTYPE)[0]
+            modes.append(int(state["robot_mode"]))
+            # Fifty answered, then each answers the state before: late, so lost.
+            answering = int(state["message_id"]) - (tick >= 50)
+            udp.sendto(_zero_command(answering), robot)
+            if modes[-1] == RobotMode.REFLEX:
+                break
+        assert RobotMode.MOVE in modes[:50]
+        assert modes[-1] == RobotMode.REFLEX
+        errors = dict(zip(WIRE_ERROR_ORDER, state["errors"], strict=True))
+        assert errors["communication_constraints_violation"]
+        assert 70 <= tick <= 75  # the twentieth lost one (the motion shows two ticks in)
+        assert conn.recv(13) == HEADER.pack(Command.MOVE, 1, 13) + b"\x08"  # kReflexAborted
