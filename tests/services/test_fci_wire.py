@@ -145,6 +145,7 @@ def test_a_wrong_setting_or_a_taken_address_is_named_at_start(
         (("--seconds", "-1"), "fci_server.seconds"),
         (("--config", str(misspelt), "--seconds", "5"), "unknown SimConfig keys ['sed']"),
         (("--config", str(fast), "--seconds", "5"), "fci_server.mode"),
+        (("--connect", "tcp/127.0.0.1:1", "--listen", "tcp/127.0.0.1:2"), "not both"),
         (("--address", server.address, "--seconds", "5"), "cannot serve at"),
     ):
         result = subprocess.run(

@@ -5,10 +5,12 @@ fci-server` with the task's world, both in lock-step, recorded with the sim's tr
 from __future__ import annotations
 
 import dataclasses
+import signal
 import subprocess
 from pathlib import Path
 
 import pytest
+from rosbags.highlevel import AnyReader
 
 from tankguard.analysis.task_verdict import task_verdict
 from tankguard.control.task_loader import default_task
@@ -17,8 +19,8 @@ from tankguard.protocol.transport import free_loopback_endpoint
 from tankguard.services import launcher
 from tankguard.services.fci_wire.addresses import free_robot_address
 from tankguard.sim_robot.config import SimConfig
-from tests.support.fci_server import serving
-from tests.support.stack import WAIT_S, tankguard_command
+from tests.support.fci_server import FciServer, serving
+from tests.support.stack import WAIT_S, stop, tankguard_command
 
 pytest.importorskip("pylibfranka")  # the fci extra; `make` installs it
 
@@ -109,3 +111,43 @@ def test_a_robot_left_in_a_reflex_refuses_torque_control_and_the_stack_runs_on(
         assert launcher.main(stack) == 0
         assert "a Move refused: the robot is in a reflex" in server.notices(until="a Move")
     assert "the robot refused torque control" in capfd.readouterr().err
+
+
+def test_up_serve_fci_records_a_libfranka_program_alone_on_the_robot(tmp_path: Path) -> None:
+    import pylibfranka as pf  # noqa: PLC0415 - importorskip'd above
+
+    address, output = free_robot_address(), tmp_path / "direct.mcap"
+    command = tankguard_command(
+        "up", "--serve-fci", "--mode", "lockstep", "--robot-ip", address, "-o", str(output),
+        "--endpoint", free_loopback_endpoint(),
+    )  # fmt: skip
+    up = FciServer(subprocess.Popen(command, stderr=subprocess.PIPE), address)
+    try:
+        assert "up: fci-server, recorder alive" in up.notices(until="alive")
+        robot = pf.Robot(address, pf.RealtimeConfig.kIgnore)
+        control = robot.start_torque_control()
+        sent = []
+        for _ in range(300):
+            state, _ = control.readOnce()
+            sent.append(round(state.time.to_sec() * 1000))
+            control.writeOnce(pf.Torques([0.0] * 7))
+        del control, robot  # the client leaves: its session's record is flushed
+        up.notices(until="connection ended")
+    finally:
+        stop(up.process, signal.SIGINT)  # Ctrl-C: fci-server, then the recorder, stop cleanly
+    assert up.process.returncode == 0
+    with AnyReader([output]) as reader:
+        by_topic: dict[str, list[object]] = {}
+        for connection, _, raw in reader.messages():
+            message = reader.deserialize(raw, connection.msgtype)
+            by_topic.setdefault(connection.topic, []).append(message)
+    states = by_topic["tankguard/panda/state"]
+    commands = by_topic["tankguard/panda/command"]
+    truth = by_topic["tankguard/panda/sim/ground_truth"]
+    # Every state the client read is in the record (in the robot's clock), and every command
+    # the robot applied, each answering one of them.
+    recorded_ms = {round(s.time / 1e6) for s in states}
+    assert set(sent) <= recorded_ms
+    assert len(commands) >= 299
+    assert {c.seq for c in commands} <= {s.seq for s in states}
+    assert len(truth) == len(states)

@@ -17,8 +17,8 @@ __all__ = ["FciServer", "serving"]
 
 
 class FciServer:
-    """A running fci-server and what it says on stderr, read from the pipe unbuffered (a
-    buffered readline can take a second line that select then no longer sees)."""
+    """A running fci-server (or `up --serve-fci`) and what it says on stderr, read from the pipe
+    unbuffered (a buffered readline can take a second line that select then no longer sees)."""
 
     def __init__(self, process: subprocess.Popen[bytes], address: str) -> None:
         assert process.stderr is not None

@@ -253,6 +253,7 @@ def _fci_server(args: argparse.Namespace) -> int:
             "seconds": args.seconds,
             "mode": args.mode,
             "connect": args.connect,
+            "listen": args.listen,
             "robot_name": args.robot_name,
         },
         nested={"sim"},
@@ -304,6 +305,7 @@ def _up(args: argparse.Namespace) -> int:
         pin=not args.no_pin,
         stats_file=args.stats,
         secure=args.secure,
+        serve_fci=args.serve_fci,
     )
     return launcher.main(config)
 
@@ -365,13 +367,19 @@ def build_parser() -> argparse.ArgumentParser:
         "--connect",
         action="append",
         metavar="ENDPOINT",
-        help="a stack's zenoh hub: publish the sim's truth there, for its recorder",
+        help="a stack's zenoh hub: publish the sim's truth there (a robot-server bridges it)",
+    )
+    p.add_argument(
+        "--listen",
+        action="append",
+        metavar="ENDPOINT",
+        help="be the zenoh hub: publish the whole record (states, commands, truth) for a recorder",
     )
     p.add_argument("--robot-name", help="the robot's name in the key space (default: panda)")
     p.add_argument(
         "--config",
         type=Path,
-        help="TOML file: [fci_server] (address, seconds, mode, connect, robot_name, [.sim])",
+        help="TOML file: [fci_server] (address, seconds, mode, connect, listen, robot_name, sim)",
     )
     p.set_defaults(run=_fci_server)
 
@@ -391,6 +399,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--endpoint", help="the hub's endpoint")
     p.add_argument(
         "--secure", type=Path, metavar="DIR", help="every service in the secure profile (mTLS)"
+    )
+    p.add_argument(
+        "--serve-fci",
+        action="store_true",
+        help="the emulated robot on libfranka's wire at --robot-ip (default 127.0.0.1), recorded",
     )
     p.set_defaults(run=_up)
 

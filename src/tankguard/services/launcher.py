@@ -37,6 +37,7 @@ __all__ = ["ServiceSpec", "StackConfig", "cpu_plan", "main", "stack_services", "
 
 _START_TIMEOUT_S: Final = 60.0
 _STOP_TIMEOUT_S: Final = 10.0
+_FCI_SERVER: Final = "fci-server"
 UNPINNED_POLL_US: Final = 2000
 """The controller's poll for each state in real time on CPUs of its own (ControllerConfig.poll_us):
 longer than a period, so that its CPU never idles between two states."""
@@ -67,6 +68,9 @@ class StackConfig:
     secure: the certificate directory of the secure profile, handed to every service as
     --secure (the launcher watches them with the monitor's certificate); endpoint must then
     be a tls/ one.
+    serve_fci: instead of the robot-server and the controller, `tankguard fci-server` at
+    robot_ip (default 127.0.0.1) as the hub, its whole record to the recorder: the emulated
+    robot on libfranka's wire for a user's own libfranka program, recorded.
     """
 
     robot: str | None = None
@@ -81,6 +85,14 @@ class StackConfig:
     stats_file: Path | None = None
     pin: bool = True
     secure: Path | None = None
+    serve_fci: bool = False
+
+    def __post_init__(self) -> None:
+        if self.serve_fci and (self.secure is not None or self.robot not in (None, "fci")):
+            raise LaunchError(
+                "--serve-fci serves the emulated robot on libfranka's wire: it takes no --robot "
+                "and, as libfranka's wire itself, no secure profile"
+            )
 
 
 def tankguard_command(*args: str) -> list[str]:
@@ -89,12 +101,22 @@ def tankguard_command(*args: str) -> list[str]:
 
 
 def stack_services(config: StackConfig) -> tuple[ServiceSpec, ...]:
-    """The three services, the robot-server (the zenoh hub) first."""
+    """The three services, the robot-server (the zenoh hub) first; with serve_fci, fci-server
+    (the hub) and the recorder."""
     common: tuple[str, ...] = ("--robot-name", config.robot_name)
     if config.config_file is not None:
         common = (*common, "--config", str(config.config_file))
     if config.secure is not None:
         common = (*common, "--secure", str(config.secure))
+    record = ["--output", str(config.output), *(["--overwrite"] if config.overwrite else [])]
+    client = (*common, "--connect", config.endpoint)
+    if config.serve_fci:
+        wire = ["--address", config.robot_ip or "127.0.0.1", "--listen", config.endpoint]
+        wire += ["--mode", config.mode] if config.mode is not None else []
+        return (
+            ServiceSpec(_FCI_SERVER, (_FCI_SERVER, *common, *wire)),
+            ServiceSpec("recorder", ("recorder", *client, *record)),
+        )
     server = [*common, "--listen", config.endpoint]
     for flag, value in (
         ("--robot", config.robot),
@@ -108,11 +130,9 @@ def stack_services(config: StackConfig) -> tuple[ServiceSpec, ...]:
         server += ["--ticks", str(config.ticks)]
     if config.stats_file is not None:
         server += ["--stats", str(config.stats_file)]
-    client = (*common, "--connect", config.endpoint)
     controller = [*client]
     if config.mode == "realtime" and not config.pin and len(os.sched_getaffinity(0)) > 1:
         controller += ["--poll-us", str(UNPINNED_POLL_US)]
-    record = ["--output", str(config.output), *(["--overwrite"] if config.overwrite else [])]
     return (
         ServiceSpec("robot-server", ("robot-server", *server)),
         ServiceSpec("recorder", ("recorder", *client, *record)),
@@ -168,7 +188,7 @@ class _Stack:
 
     def stop_all(self) -> None:
         """SIGTERM in start order (the recorder after the robot and controller), then wait."""
-        order = ["robot-server", "controller", "recorder"]
+        order = [_FCI_SERVER, "robot-server", "controller", "recorder"]
         for name in sorted(self.processes, key=order.index):
             process = self.processes[name]
             if process.poll() is None:
@@ -200,10 +220,11 @@ def main(config: StackConfig) -> int:
             SecureConfig(config.secure, ServiceRole.MONITOR) if config.secure is not None else None
         )
         watcher = TransportConfig(role=Role.CLIENT, connect=(config.endpoint,), secure=secure)
-        with open_session(watcher) as session:
+        with open_session(watcher) as session:  # it waits for the hub
             for spec in specs[1:]:
                 stack.start(spec)
-            stack.wait_alive(session, [spec.name for spec in specs])
+            # fci-server has no token: the hub answering the watcher is its being alive.
+            stack.wait_alive(session, [spec.name for spec in specs if spec.name != _FCI_SERVER])
         if not stack.stop.is_set():
             print(f"up: {', '.join(s.name for s in specs)} alive", file=sys.stderr, flush=True)
         while not stack.stop.wait(0.1):
@@ -211,7 +232,7 @@ def main(config: StackConfig) -> int:
             if dead is None:
                 continue
             name, code = dead
-            if name == "robot-server" and code == 0:
+            if name == specs[0].name and code == 0:  # the robot's end is the run's
                 break
             raise LaunchError(f"{name} died with exit code {code}; stopping the stack")
         return 0

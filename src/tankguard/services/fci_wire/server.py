@@ -29,6 +29,7 @@ end) rather than charge the client lost packets: a real robot does not stall.
 from __future__ import annotations
 
 import select
+import signal
 import socket
 import struct
 import threading
@@ -46,7 +47,7 @@ from tankguard.protocol.messages import CollisionBehavior, RobotMode, RobotState
 from tankguard.protocol.robot import CONTROL_PERIOD_NS, Vector
 from tankguard.protocol.transport import Role, TransportConfig, open_session
 from tankguard.protocol.validation import choice, number, reraised, string
-from tankguard.services.bundled_publisher import RECORD_BUNDLE_TICKS
+from tankguard.services.bundled_publisher import RECORD_BUNDLE_TICKS, BundledPublisher
 from tankguard.services.errors import ServiceConfigError, ServiceError
 from tankguard.services.fci_wire.connection import handshake, notice, receive_message
 from tankguard.services.fci_wire.hand import HandSession
@@ -107,12 +108,16 @@ class FciWireConfig:
     """address: the robot's loopback address (the port is FCI's 1337); seconds: end after
     this long (None: until a signal); mode: the robot's clock in a motion (the module's doc);
     connect: zenoh endpoints of a stack (its hub) to publish the sim's truth on, under
-    tankguard/<robot_name>/sim/ (none: not published); sim: the emulated robot."""
+    tankguard/<robot_name>/sim/, when a robot-server bridges this robot (--robot fci);
+    listen: be the hub on these endpoints instead, and publish the whole record for a
+    recorder: the states sent, the commands applied and the sim's truth (a libfranka program
+    as the robot's only client); neither: nothing published. sim: the emulated robot."""
 
     address: str = "127.0.0.1"
     seconds: float | None = None
     mode: TimingMode = TimingMode.REALTIME
     connect: tuple[str, ...] = ()
+    listen: tuple[str, ...] = ()
     robot_name: str = DEFAULT_ROBOT_NAME
     sim: SimConfig = field(default_factory=SimConfig)
 
@@ -120,12 +125,18 @@ class FciWireConfig:
         with reraised(ServiceConfigError.from_validation):
             string("fci_server.address", self.address)
             object.__setattr__(self, "mode", choice("fci_server.mode", self.mode, TimingMode))
-            object.__setattr__(self, "connect", tuple(self.connect))
-            for i, endpoint in enumerate(self.connect):
-                string(f"fci_server.connect[{i}]", endpoint)
+            for name in ("connect", "listen"):
+                object.__setattr__(self, name, tuple(getattr(self, name)))
+                for i, endpoint in enumerate(getattr(self, name)):
+                    string(f"fci_server.{name}[{i}]", endpoint)
             string("fci_server.robot_name", self.robot_name)
             if self.seconds is not None:
                 number("fci_server.seconds", self.seconds, minimum=0.0, strict_minimum=True)
+        if self.connect and self.listen:
+            raise ServiceConfigError(
+                "fci_server: connect (join a stack that bridges this robot) or listen (be the "
+                "hub of a recorder), not both"
+            )
 
 
 def _doubles(payload: bytes, count: int, what: str) -> Vector:
@@ -181,7 +192,8 @@ class FciWireServer:
         self._hand: HandSession | None = None
         self._pending: list[_Pending] = []
         self._listeners: dict[socket.socket, int] = {}
-        self._truth: SimTruthPublisher | None = None  # the sim's truth, with --connect
+        self._truth: SimTruthPublisher | None = None  # the sim's truth (connect or listen)
+        self._loop_record: tuple[BundledPublisher, BundledPublisher] | None = None  # listen
         self._session: zenoh.Session | None = None
         self._deadline = None if config.seconds is None else time.monotonic() + config.seconds
 
@@ -199,6 +211,9 @@ class FciWireServer:
             self._listeners = {arm_listener: ROBOT_PORT, hand_listener: HAND_PORT}
             if self._config.connect:
                 threading.Thread(target=self._join_stack, name="join-stack", daemon=True).start()
+            if self._config.listen:
+                hub = TransportConfig(role=Role.HUB, listen=self._config.listen)
+                self._publish_to(open_session(hub), whole_record=True)
             notice(f"the robot is at {address}:{ROBOT_PORT}, its hand at {address}:{HAND_PORT}")
             try:
                 self._run()
@@ -207,8 +222,7 @@ class FciWireServer:
                 self._drop_hand(None)
                 for pending in self._pending:
                     pending.conn.close()
-                if self._truth is not None:
-                    self._truth.flush()
+                self._flush_record()
                 if self._session is not None:
                     self._session.close()
 
@@ -226,11 +240,26 @@ class FciWireServer:
                     notice(f"waiting for the stack's hub: {exc}")
                 told = True
                 continue
-            phases = iter(range(0, RECORD_BUNDLE_TICKS, 3))
-            self._truth = SimTruthPublisher(session, RobotKeys(self._config.robot_name), phases)
-            self._session = session
+            self._publish_to(session, whole_record=False)
             notice(f"the sim's truth goes to {', '.join(self._config.connect)}")
             return
+
+    def _publish_to(self, session: zenoh.Session, *, whole_record: bool) -> None:
+        """From now on the sim's truth, and with whole_record the states sent and the commands
+        applied, go to session: ten ticks a Bundle each, each flushing on a tick of its own."""
+        keys = RobotKeys(self._config.robot_name)
+        phases = iter(range(0, RECORD_BUNDLE_TICKS, 2))
+        if whole_record:
+            self._loop_record = (
+                BundledPublisher(
+                    session, keys.state, RobotState, RECORD_BUNDLE_TICKS, next(phases)
+                ),
+                BundledPublisher(
+                    session, keys.command, TorqueCommand, RECORD_BUNDLE_TICKS, next(phases)
+                ),
+            )
+        self._truth = SimTruthPublisher(session, keys, phases)
+        self._session = session
 
     def _run(self) -> None:
         """The robot's ticks; the clients' messages answered between them."""
@@ -240,8 +269,11 @@ class FciWireServer:
         while self._running():
             state, modes = self._tick(command)
             self._send(state, modes)
-            if self._truth is not None and self._arm is not None:  # the ticks a client sees
-                self._truth.put(truth_of(self._backend))
+            if self._arm is not None:  # the record is of the ticks a client sees
+                if self._loop_record is not None:
+                    self._loop_record[0].put(state)
+                if self._truth is not None:
+                    self._truth.put(truth_of(self._backend))
             if self._lockstep_motion():
                 patience = _LOCKSTEP_PATIENCE_NS if answered else CONTROL_PERIOD_NS
                 command = self._serve_until(time.perf_counter_ns() + patience, awaiting=True)
@@ -404,6 +436,12 @@ class FciWireServer:
         self._after_state.clear()
         arm.conn.close()
         arm.udp.close()
+        self._flush_record()  # the record of a client's session is whole when it leaves
+
+    def _flush_record(self) -> None:
+        for publisher in (*(self._loop_record or ()), self._truth):
+            if publisher is not None:
+                publisher.flush()
 
     def _drop_hand(self, reason: Exception | None) -> None:
         hand = self._hand
@@ -458,6 +496,8 @@ class FciWireServer:
         state, refusal = self._backend.step(torque)
         if refusal is not None:
             notice(f"refused a command: {refusal.error}: {refusal.detail}")
+        elif torque is not None and self._loop_record is not None:
+            self._loop_record[1].put(torque)
         if command is not None and command.finished:
             self._backend.end_motion(lost=False)
             self._end_motion(_SUCCESS)
@@ -556,7 +596,8 @@ class FciWireServer:
 
 
 def main(config: FciWireConfig) -> int:
-    """Serve until the deadline or SIGINT; the exit code."""
+    """Serve until the deadline, SIGINT or SIGTERM; the exit code."""
+    signal.signal(signal.SIGTERM, signal.default_int_handler)  # a stop as Ctrl-C: clean
     try:
         FciWireServer(config).serve()
     except KeyboardInterrupt:
