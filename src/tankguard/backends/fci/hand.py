@@ -10,7 +10,9 @@ read between requests (every ~20 ms when idle).
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing
+import sys
 from multiprocessing.connection import Connection
 from typing import TYPE_CHECKING, Final, NamedTuple, TypeAlias
 
@@ -22,6 +24,7 @@ if TYPE_CHECKING:
 
 __all__ = ["FciHand", "open_hand"]
 
+_SERVICE: Final = "robot-server"  # whose stderr this is
 _IDLE_READ_S: Final = 0.02
 _START_TIMEOUT_S: Final = 30.0  # a spawned interpreter imports pylibfranka and connects
 
@@ -92,6 +95,9 @@ def _serve(address: str, conn: Connection[_Reply, _Request]) -> None:
                     conn.send(_Result(False, f"{type(exc).__name__}: {exc}"))
             state = gripper.read_once()
             conn.send(_State(state.width, state.max_width, state.is_grasped))
+    except pylibfranka.NetworkException as exc:  # the hand went away: told, then the end
+        with contextlib.suppress(BrokenPipeError):
+            conn.send(_Failed(f"the hand's connection was lost: {exc}"))
     except (EOFError, BrokenPipeError, KeyboardInterrupt):
         return
 
@@ -138,6 +144,11 @@ class FciHand:
             message = self._conn.recv()
             if isinstance(message, _State):
                 self._state = GripperState(0, *message)
+            elif isinstance(message, _Failed):  # the worker's end: no more states or results
+                print(f"{_SERVICE}: {message.reason}", file=sys.stderr, flush=True)
+                if self._pending:
+                    self._pending.clear()
+                    self._result = (False, message.reason)
             elif isinstance(message, _Result):
                 name = self._pending.pop(0)
                 # Only the newest action's result answers a query: the server has answered

@@ -37,18 +37,18 @@ import time
 from dataclasses import dataclass, field
 from typing import Final
 
-import numpy as np
 import zenoh
 
 from tankguard.backends.sim import SimBackend
 from tankguard.protocol.errors import ConfigError
 from tankguard.protocol.keys import DEFAULT_ROBOT_NAME, RobotKeys
-from tankguard.protocol.messages import CollisionBehavior, RobotMode, RobotState, TorqueCommand
-from tankguard.protocol.robot import CONTROL_PERIOD_NS, Vector
+from tankguard.protocol.messages import RobotState, TorqueCommand
+from tankguard.protocol.robot import CONTROL_PERIOD_NS
 from tankguard.protocol.transport import Role, TransportConfig, open_session
 from tankguard.protocol.validation import choice, number, reraised, string
 from tankguard.services.bundled_publisher import RECORD_BUNDLE_TICKS, BundledPublisher
-from tankguard.services.errors import ServiceConfigError, ServiceError
+from tankguard.services.errors import ServiceConfigError
+from tankguard.services.fci_wire.arm import ArmService
 from tankguard.services.fci_wire.connection import handshake, notice, receive_message
 from tankguard.services.fci_wire.hand import HandSession
 from tankguard.services.fci_wire.hand_packets import (
@@ -58,15 +58,12 @@ from tankguard.services.fci_wire.hand_packets import (
     HandCommand,
     hand_response,
 )
-from tankguard.services.fci_wire.model_urdf import arm_urdf, hand_end_effector
+from tankguard.services.fci_wire.model_urdf import hand_end_effector
 from tankguard.services.fci_wire.packets import (
     HEADER,
     LIBRARY_VERSION,
-    MOVE_REQUEST,
     ROBOT_PORT,
-    TORQUE_MOVE,
     Command,
-    Header,
     Modes,
     RobotCommand,
     StatePacker,
@@ -83,24 +80,8 @@ __all__ = ["FciWireConfig", "FciWireServer", "main"]
 _VERSION: Final = struct.pack("<H", LIBRARY_VERSION)  # the robot's, in its Connect reply
 _HAND_VERSION: Final = struct.pack("<H", HAND_VERSION)
 _CLIENT_TIMEOUT_S: Final = 1.0  # a Connect, and a message begun, must come within this
-_SUCCESS: Final = 0
-_NOT_POSSIBLE: Final = 1  # kCommandNotPossibleRejected of the plain and setter commands
-_INVALID_ARGUMENT: Final = 2  # a setter's kInvalidArgumentRejected
-_MOVE_NOT_POSSIBLE: Final = 5  # Move's kCommandNotPossibleRejected
-_MOVE_STARTED: Final = 1  # Move's kMotionStarted: its first reply
-_MOVE_PREEMPTED: Final = 2
-_MOVE_REFLEX_ABORTED: Final = 8
-_MODES_DELAY_TICKS: Final = 2
 _MAX_DATAGRAM: Final = 2048
 _LOCKSTEP_PATIENCE_NS: Final = 200_000_000  # lock-step's wait for a command after an answered one
-# Setters accepted and reported, not applied: payload doubles each.
-_REPORTED_SETTERS: Final = {
-    Command.SET_JOINT_IMPEDANCE: 7,
-    Command.SET_CARTESIAN_IMPEDANCE: 6,
-    Command.SET_EE_TO_K: 16,
-    Command.SET_NE_TO_EE: 16,
-    Command.SET_LOAD: 13,
-}
 
 
 @dataclass(frozen=True)
@@ -139,22 +120,6 @@ class FciWireConfig:
             )
 
 
-def _doubles(payload: bytes, count: int, what: str) -> Vector:
-    if len(payload) < 8 * count:
-        raise WireError(f"{what}: {len(payload)} bytes, {8 * count} expected")
-    return np.frombuffer(payload, dtype="<f8", count=count).astype(np.float64)
-
-
-@dataclass
-class _Motion:
-    """A Move under way: its id (for its final reply), the first tick whose state shows it,
-    and whether the robot's motion runs."""
-
-    command_id: int
-    shown_from: int
-    running: bool = False
-
-
 @dataclass
 class _ArmClient:
     """The robot's client: its TCP connection, the UDP port it named, the robot's own slips
@@ -181,13 +146,9 @@ class FciWireServer:
     def __init__(self, config: FciWireConfig) -> None:
         self._config = config
         self._backend = SimBackend(config.sim)
-        # No motion until a client starts one: the robot idles, holding its pose.
-        self._backend.end_motion(lost=False)
-        self._urdf = arm_urdf().encode()
+        self._robot = ArmService(self._backend)
         self._packer = StatePacker(hand_end_effector())
-        self._motion: _Motion | None = None
         self._malformed = 0  # UDP commands that were not RobotCommands
-        self._after_state: list[bytes] = []  # replies to send after the next state
         self._arm: _ArmClient | None = None
         self._hand: HandSession | None = None
         self._pending: list[_Pending] = []
@@ -267,11 +228,13 @@ class FciWireServer:
         answered = True
         next_ns = time.perf_counter_ns()
         while self._running():
-            state, modes = self._tick(command)
+            state, modes, applied = self._robot.tick(command)
             self._send(state, modes)
             if self._arm is not None:  # the record is of the ticks a client sees
                 if self._loop_record is not None:
                     self._loop_record[0].put(state)
+                    if applied is not None:
+                        self._loop_record[1].put(applied)
                 if self._truth is not None:
                     self._truth.put(truth_of(self._backend))
             if self._lockstep_motion():
@@ -291,15 +254,14 @@ class FciWireServer:
     def _send(self, state: RobotState, modes: Modes) -> None:
         """The tick's state to the robot's client, then the replies whose effect it shows (a
         client that reads a state after one sees it); the hand's part of the tick."""
-        arm = self._arm
+        arm, replies = self._arm, self._robot.replies_due()
         if arm is not None:
             try:
                 arm.udp.sendto(self._packer.pack(state, modes), arm.target)
-                for reply in self._after_state:
+                for reply in replies:
                     arm.conn.sendall(reply)
             except OSError as exc:
                 self._drop_arm(exc)
-        self._after_state.clear()
         if self._hand is not None:
             try:
                 self._hand.on_tick(state.seq, state.time)
@@ -307,11 +269,7 @@ class FciWireServer:
                 self._drop_hand(exc)
 
     def _lockstep_motion(self) -> bool:
-        return (
-            self._config.mode is TimingMode.LOCKSTEP
-            and self._motion is not None
-            and self._motion.running
-        )
+        return self._config.mode is TimingMode.LOCKSTEP and self._robot.running()
 
     def _serve_until(self, deadline_ns: int, *, awaiting: bool) -> RobotCommand | None:
         """Answer the clients until deadline_ns. Awaiting (lock-step), return as soon as the
@@ -357,7 +315,7 @@ class FciWireServer:
         elif arm is not None and sock is arm.conn:
             try:
                 header, payload = receive_message(arm.conn, HEADER, Command)
-                if (answer := self._answer(header, payload)) is not None:
+                if (answer := self._robot.answer(header, payload)) is not None:
                     arm.conn.sendall(answer)
             except (WireError, OSError) as exc:
                 self._drop_arm(exc)
@@ -430,10 +388,7 @@ class FciWireServer:
             notice(f"the client's connection ended: {type(reason).__name__}: {reason}")
         if arm.slips:
             notice(f"{arm.slips} ticks slipped by the robot's own stalls (not lost packets)")
-        if self._motion is not None:
-            self._backend.end_motion(lost=True)
-            self._motion = None
-        self._after_state.clear()
+        self._robot.client_gone()
         arm.conn.close()
         arm.udp.close()
         self._flush_record()  # the record of a client's session is whole when it leaves
@@ -474,125 +429,6 @@ class FciWireServer:
                 continue
             if command.message_id == answering:
                 newest = command
-
-    def _tick(self, command: RobotCommand | None) -> tuple[RobotState, Modes]:
-        """One step of the robot; in a motion, with the client's command (None: lost)."""
-        motion = self._motion
-        if motion is None:
-            state, _ = self._backend.step(None)
-            return state, Modes.IDLE
-        if not motion.running:
-            if self._backend.state.seq < motion.shown_from:
-                state, _ = self._backend.step(None)
-                return state, Modes.IDLE
-            self._backend.begin_motion()
-            motion.running = True
-            command = None  # it answered a state of no motion
-        torque = (
-            None
-            if command is None
-            else TorqueCommand(seq=command.message_id, tau_d=np.array(command.tau_j_d))
-        )
-        state, refusal = self._backend.step(torque)
-        if refusal is not None:
-            notice(f"refused a command: {refusal.error}: {refusal.detail}")
-        elif torque is not None and self._loop_record is not None:
-            self._loop_record[1].put(torque)
-        if command is not None and command.finished:
-            self._backend.end_motion(lost=False)
-            self._end_motion(_SUCCESS)
-            return self._backend.state, Modes.IDLE
-        if state.mode is not RobotMode.MOVE:
-            self._end_motion(_MOVE_REFLEX_ABORTED)
-            return state, Modes.IDLE
-        return state, Modes.TORQUE
-
-    def _end_motion(self, status: int) -> None:
-        """The Move's final reply (its status), after the first state that shows no motion."""
-        motion = self._motion
-        if motion is not None:
-            self._after_state.append(response(Command.MOVE, motion.command_id, status))
-            self._motion = None
-
-    def _start_motion(self, command_id: int, payload: bytes) -> bytes:
-        """A torque motion, if one can start: its first reply (motion started)."""
-        if len(payload) < MOVE_REQUEST.size:
-            raise WireError(f"a Move of {len(payload)} bytes")
-        kind = MOVE_REQUEST.unpack_from(payload)
-        if self._motion is not None or kind != TORQUE_MOVE:
-            why = "a motion runs" if self._motion is not None else "only torque control is served"
-            notice(f"a Move refused: {why}")
-            return response(Command.MOVE, command_id, _MOVE_NOT_POSSIBLE)
-        if self._backend.state.mode is RobotMode.REFLEX:
-            notice("a Move refused: the robot is in a reflex (automatic_error_recovery first)")
-            return response(Command.MOVE, command_id, _MOVE_NOT_POSSIBLE)
-        # The state shows the motion two ticks after this reply: the client must read the
-        # reply first, or it takes it for the Move's final one.
-        self._motion = _Motion(command_id, self._backend.state.seq + _MODES_DELAY_TICKS)
-        return response(Command.MOVE, command_id, _MOVE_STARTED)
-
-    def _stop_motion(self, command_id: int) -> None:
-        """StopMove: a running motion ends in a safe stop, its Move preempted."""
-        if self._motion is not None:
-            self._backend.end_motion(lost=False)
-            self._end_motion(_MOVE_PREEMPTED)
-        self._after_state.append(response(Command.STOP_MOVE, command_id, _SUCCESS))
-
-    def _answer(self, header: Header[Command], payload: bytes) -> bytes | None:
-        """The reply to send now; None when it goes after the next state (it changes it)."""
-        command, command_id = header.command, header.command_id
-        if command is Command.GET_ROBOT_MODEL:
-            return response(command, command_id, _SUCCESS, self._urdf)
-        if command is Command.SET_COLLISION_BEHAVIOR:
-            return response(command, command_id, self._set_collision_behavior(payload))
-        if command is Command.AUTOMATIC_ERROR_RECOVERY:
-            if self._motion is not None:
-                return response(command, command_id, _NOT_POSSIBLE)
-            try:
-                self._backend.automatic_error_recovery()
-            except ServiceError as exc:
-                notice(f"automatic error recovery refused: {exc}")
-                return response(command, command_id, _NOT_POSSIBLE)
-            self._backend.end_motion(lost=False)  # recovered to idle: no motion runs
-            self._after_state.append(response(command, command_id, _SUCCESS))
-            return None
-        if command in _REPORTED_SETTERS:
-            values = _doubles(payload, _REPORTED_SETTERS[command], command.name)
-            if not np.isfinite(values).all():
-                return response(command, command_id, _INVALID_ARGUMENT)
-            notice(f"{command.name} accepted (reported, not emulated): {values.tolist()}")
-            return response(command, command_id, _SUCCESS)
-        if command is Command.MOVE:
-            return self._start_motion(command_id, payload)
-        if command is Command.STOP_MOVE:
-            self._stop_motion(command_id)
-            return None
-        if command is Command.CONNECT:
-            raise WireError("a second Connect on one connection")
-        notice(f"{command.name} is not served; answered 'command not possible'")
-        return response(command, command_id, _NOT_POSSIBLE)
-
-    def _set_collision_behavior(self, payload: bytes) -> int:
-        """The nominal thresholds (the sim has one set; the acceleration phase's are reported)."""
-        arrays = _doubles(payload, 52, "SetCollisionBehavior")
-        sizes = (7, 7, 7, 7, 6, 6, 6, 6)
-        parts = np.split(arrays, np.cumsum(sizes)[:-1])
-        lower_acc, upper_acc, lower_torque, upper_torque = parts[:4]
-        lower_force_acc, upper_force_acc, lower_force, upper_force = parts[4:]
-        behavior = CollisionBehavior(lower_torque, upper_torque, lower_force, upper_force)
-        try:
-            self._backend.set_collision_behavior(behavior)
-        except ValueError as exc:
-            notice(f"SetCollisionBehavior refused: {exc}")
-            return _INVALID_ARGUMENT
-        if not (
-            np.array_equal(lower_acc, lower_torque)
-            and np.array_equal(upper_acc, upper_torque)
-            and np.array_equal(lower_force_acc, lower_force)
-            and np.array_equal(upper_force_acc, upper_force)
-        ):
-            notice("SetCollisionBehavior: the acceleration phase's thresholds are not emulated")
-        return _SUCCESS
 
 
 def main(config: FciWireConfig) -> int:
