@@ -10,6 +10,7 @@ where the job says, so a real cluster needs that folder on storage every worker 
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
@@ -24,6 +25,7 @@ __all__ = ["DaskPool", "InProcessPool", "RunFailure", "RunPool", "dask_pool"]
 _J = TypeVar("_J")
 _R = TypeVar("_R")
 _LOCAL_HOST: Final = "127.0.0.1"  # the local cluster listens on loopback only
+_RESTART_WAIT_S: Final = 30.0  # a killed worker's restart, at the local cluster's close
 _KEYS = itertools.count()
 
 
@@ -121,4 +123,11 @@ def dask_pool(scheduler: str | None = None, workers: int = 2) -> Iterator[DaskPo
             ) as cluster,
             Client(cluster) as client,
         ):
-            yield DaskPool(client)
+            try:
+                yield DaskPool(client)
+            finally:
+                # A worker that a run killed may still be restarting: closing the cluster in
+                # the middle of it trips distributed's own assertion ("can only join a started
+                # process", seen once in CI). Close once every worker is back, or given up on.
+                with contextlib.suppress(TimeoutError):
+                    client.wait_for_workers(workers, timeout=_RESTART_WAIT_S)
