@@ -26,6 +26,7 @@ from tankguard.protocol.messages import (
     SimGroundTruth,
     TorqueCommand,
 )
+from tankguard.protocol.robot import LOST_COMMANDS_LIMIT
 from tankguard.protocol.transport import (
     Role,
     TransportConfig,
@@ -35,6 +36,7 @@ from tankguard.protocol.transport import (
 )
 from tankguard.recording import read_messages
 from tankguard.services import launcher
+from tankguard.services.bundled_publisher import RECORD_BUNDLE_TICKS
 from tankguard.services.runtime import await_tokens
 from tankguard.sim_robot.config import SimConfig
 from tankguard.sim_robot.robot import SimRobot
@@ -52,7 +54,6 @@ from tests.support.stack import (
 pytestmark = pytest.mark.slow
 
 TICKS = 2000
-_STARVED_LATE = TICKS // 20  # late commands that only a starved host causes
 STATE_TOPIC = "tankguard/panda/state"
 LOOP_STATE = "tankguard/panda/@loop/state"  # what the controller hears, every tick
 COMMAND_TOPIC = "tankguard/panda/command"
@@ -116,12 +117,12 @@ def test_unpinned_in_real_time_the_polling_controller_holds_the_robot(tmp_path: 
     if len(moving) == len(states) - first:
         assert drift < 0.01  # [rad]
     else:
-        # This VM starved the loop: the hold's torques came late so often (each late one held)
-        # that FCI's twenty-lost rule or a limit stopped the robot. Then it stays stopped, and
-        # the starvation is on record.
+        # This VM starved the controller (the robot's own stalls are slips, not lost packets):
+        # twenty late commands in a row, or late torques held long enough for a limit, stopped
+        # the robot. Then it stays stopped, and the lateness is on record.
         assert states[-1].mode is RobotMode.REFLEX
         assert any(dataclasses.astuple(states[-1].current_errors))  # named, latched
-        assert stats["late_commands"] >= _STARVED_LATE
+        assert stats["late_commands"] >= LOST_COMMANDS_LIMIT
 
 
 def test_a_malformed_bundle_is_named_and_counted_and_the_recorder_goes_on(
@@ -259,5 +260,7 @@ def test_a_sigkilled_recorder_is_recovered(tmp_path: Path, endpoint: str) -> Non
     assert seqs
     assert seqs == list(range(len(seqs)))
     answered = [decode(m.payload, TorqueCommand).seq for m in read_messages(fixed, [COMMAND_TOPIC])]
-    assert answered
-    assert set(answered) <= set(seqs)
+    # States and commands come in bundles of their own, flushed on ticks of their own: where
+    # the kill cut the record, one stream may reach up to a bundle past the other.
+    assert set(seqs[:-RECORD_BUNDLE_TICKS]) <= set(answered)
+    assert max(answered) <= seqs[-1] + RECORD_BUNDLE_TICKS
