@@ -78,12 +78,18 @@ def read_run(path: str | os.PathLike[str]) -> RunData:
 
     tanks = records(TankState)
     events = [decode(payload, SafetyEvent) for payload in tables[SafetyEvent].payloads]
+    states = records(RobotState)
+    # The world's truth of the run's own ticks: a sim may tell of ticks before the run's first
+    # state or after its last (fci-server --connect publishes while its client is still there).
+    world = records(SimWorldTruth)
+    world_time = world["time"]
+    world = world[(world_time >= states["time"].min()) & (world_time <= states["time"].max())]
     return RunData(
         path=Path(path),
-        states=records(RobotState),
+        states=states,
         commands=records(TorqueCommand),
         tanks=tanks[np.argsort(tanks["seq"], kind="stable")],
         events=sorted(events, key=lambda event: event.seq),
-        world=records(SimWorldTruth),
+        world=world,
         gripper=records(GripperState),
     )

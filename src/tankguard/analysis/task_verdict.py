@@ -82,10 +82,7 @@ def judge_task(run: RunData) -> TaskVerdict:
     tau_ext_max = np.abs(states["tau_ext_hat_filtered"]).max(axis=0)
     f_ext_max = np.abs(states["o_f_ext_hat_k"]).max(axis=0)
     world_time = run.world["time"]
-    # The truth of the run's ticks only: a sim may tell of ticks after the run's last state.
-    final = run.world["spring_compression"][
-        (world_time >= end - _FINAL_WINDOW_NS) & (world_time <= end)
-    ]
+    final = run.world["spring_compression"][world_time >= end - _FINAL_WINDOW_NS]
     compression_mm = float(np.mean(final)) * 1e3 if len(final) else 0.0
     grasped_since, grasped_at_end = _grasped_since(run.gripper)
     slip_mm = 0.0
