@@ -61,7 +61,6 @@ from tankguard.protocol.transport import (
     typename_from_encoding,
 )
 from tankguard.protocol.validation import integer, path, reraised, string
-from tankguard.services.bundled_publisher import RECORD_BUNDLE_TICKS, BundledPublisher
 from tankguard.services.errors import LeaseError, ServiceConfigError, ServiceError
 from tankguard.services.gripper_server import GripperServer
 from tankguard.services.ownership import Ownership
@@ -72,8 +71,8 @@ from tankguard.services.queries import (
     reply_error,
     request_bytes,
 )
+from tankguard.services.run_record import RunRecord, truth_of
 from tankguard.services.runtime import ServiceRuntime, await_tokens
-from tankguard.services.sim_truth_publisher import SimTruthPublisher, truth_of
 from tankguard.services.timing import TimingMode, fine_timer_slack, sleep_until, unstalled
 from tankguard.sim_robot.config import SimConfig
 
@@ -271,19 +270,9 @@ class RobotServer:
         )
         self._states = TypedPublisher(session, keys.loop_state, RobotState, realtime=True)
         self._errors = TypedPublisher(session, keys.command_error, CommandError, realtime=False)
-        # The loop's record and the sim's truth: only the recorder hears them, so ten ticks a
-        # message, not one; each flushes on a tick of its own (phases 0, 2, 4...), not all on one.
-        phases = iter(range(0, RECORD_BUNDLE_TICKS, 2))
-        self._sent_states = BundledPublisher(
-            session, keys.state, RobotState, RECORD_BUNDLE_TICKS, next(phases)
-        )
-        self._received_commands = BundledPublisher(
-            session, keys.command, TorqueCommand, RECORD_BUNDLE_TICKS, next(phases)
-        )
+        # The loop's record and the sim's truth, bundled for the recorder (run_record).
         self._truth_source = backend if isinstance(backend, GroundTruthSource) else None
-        self._truth = (
-            None if self._truth_source is None else SimTruthPublisher(session, keys, phases)
-        )
+        self._record = RunRecord(session, keys, truth=self._truth_source is not None)
         hand = backend.hand
         self._gripper = (
             GripperServer(
@@ -416,7 +405,7 @@ class RobotServer:
         except DecodeError as exc:
             self._refuse(expected_seq, "DecodeError", str(exc))
             return None
-        self._received_commands.put_encoded(payload)
+        self._record.commands.put_encoded(payload)
         if command.seq != expected_seq:
             self._refuse(
                 command.seq,
@@ -443,12 +432,12 @@ class RobotServer:
         payload = encode(state)
         self._states.put_raw(payload)
         self._state_sent_ns = time.perf_counter_ns()
-        self._sent_states.put_encoded(payload)
+        self._record.states.put_encoded(payload)
 
     def _publish(self, state: RobotState) -> None:
         """The state first (the controller waits for it), then the sim's truth of that tick."""
         self._put_state(state)
-        source, publisher = self._truth_source, self._truth
+        source, publisher = self._truth_source, self._record.truth
         if source is None or publisher is None:
             return
         with self._lock:
@@ -518,10 +507,7 @@ class RobotServer:
 
     def _flush_record(self) -> None:
         with contextlib.suppress(zenoh.ZError):  # a session closed under it
-            self._sent_states.flush()
-            self._received_commands.flush()
-            if self._truth is not None:
-                self._truth.flush()
+            self._record.flush()
 
     def _run(self) -> None:
         self._runtime.announce_alive()

@@ -42,11 +42,10 @@ import zenoh
 from tankguard.backends.sim import SimBackend
 from tankguard.protocol.errors import ConfigError
 from tankguard.protocol.keys import DEFAULT_ROBOT_NAME, RobotKeys
-from tankguard.protocol.messages import RobotState, TorqueCommand
+from tankguard.protocol.messages import RobotState
 from tankguard.protocol.robot import CONTROL_PERIOD_NS
 from tankguard.protocol.transport import Role, TransportConfig, open_session
 from tankguard.protocol.validation import choice, number, reraised, string
-from tankguard.services.bundled_publisher import RECORD_BUNDLE_TICKS, BundledPublisher
 from tankguard.services.errors import ServiceConfigError
 from tankguard.services.fci_wire.arm import ArmService
 from tankguard.services.fci_wire.connection import handshake, notice, receive_message
@@ -71,7 +70,7 @@ from tankguard.services.fci_wire.packets import (
     response,
     robot_command,
 )
-from tankguard.services.sim_truth_publisher import SimTruthPublisher, truth_of
+from tankguard.services.run_record import RunRecord, SimTruthPublisher, truth_of
 from tankguard.services.timing import TimingMode, fine_timer_slack, sleep_until, unstalled
 from tankguard.sim_robot.config import SimConfig
 
@@ -153,8 +152,8 @@ class FciWireServer:
         self._hand: HandSession | None = None
         self._pending: list[_Pending] = []
         self._listeners: dict[socket.socket, int] = {}
-        self._truth: SimTruthPublisher | None = None  # the sim's truth (connect or listen)
-        self._loop_record: tuple[BundledPublisher, BundledPublisher] | None = None  # listen
+        self._record: RunRecord | None = None  # the whole record (listen)
+        self._truth: SimTruthPublisher | None = None  # the sim's truth (connect, or the record's)
         self._session: zenoh.Session | None = None
         self._deadline = None if config.seconds is None else time.monotonic() + config.seconds
 
@@ -209,17 +208,11 @@ class FciWireServer:
         """From now on the sim's truth, and with whole_record the states sent and the commands
         applied, go to session: ten ticks a Bundle each, each flushing on a tick of its own."""
         keys = RobotKeys(self._config.robot_name)
-        phases = iter(range(0, RECORD_BUNDLE_TICKS, 2))
         if whole_record:
-            self._loop_record = (
-                BundledPublisher(
-                    session, keys.state, RobotState, RECORD_BUNDLE_TICKS, next(phases)
-                ),
-                BundledPublisher(
-                    session, keys.command, TorqueCommand, RECORD_BUNDLE_TICKS, next(phases)
-                ),
-            )
-        self._truth = SimTruthPublisher(session, keys, phases)
+            self._record = RunRecord(session, keys, truth=True)
+            self._truth = self._record.truth
+        else:
+            self._truth = SimTruthPublisher(session, keys)
         self._session = session
 
     def _run(self) -> None:
@@ -231,10 +224,10 @@ class FciWireServer:
             state, modes, applied = self._robot.tick(command)
             self._send(state, modes)
             if self._arm is not None:  # the record is of the ticks a client sees
-                if self._loop_record is not None:
-                    self._loop_record[0].put(state)
+                if self._record is not None:
+                    self._record.states.put(state)
                     if applied is not None:
-                        self._loop_record[1].put(applied)
+                        self._record.commands.put(applied)
                 if self._truth is not None:
                     self._truth.put(truth_of(self._backend))
             if self._lockstep_motion():
@@ -394,9 +387,10 @@ class FciWireServer:
         self._flush_record()  # the record of a client's session is whole when it leaves
 
     def _flush_record(self) -> None:
-        for publisher in (*(self._loop_record or ()), self._truth):
-            if publisher is not None:
-                publisher.flush()
+        if self._record is not None:
+            self._record.flush()
+        elif self._truth is not None:
+            self._truth.flush()
 
     def _drop_hand(self, reason: Exception | None) -> None:
         hand = self._hand
