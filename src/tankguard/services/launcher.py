@@ -223,8 +223,7 @@ def main(config: StackConfig) -> int:
         with open_session(watcher) as session:  # it waits for the hub
             for spec in specs[1:]:
                 stack.start(spec)
-            # fci-server has no token: the hub answering the watcher is its being alive.
-            stack.wait_alive(session, [spec.name for spec in specs if spec.name != _FCI_SERVER])
+            stack.wait_alive(session, [spec.name for spec in specs])
         if not stack.stop.is_set():
             print(f"up: {', '.join(s.name for s in specs)} alive", file=sys.stderr, flush=True)
         while not stack.stop.wait(0.1):

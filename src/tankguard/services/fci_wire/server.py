@@ -48,7 +48,13 @@ from tankguard.protocol.transport import Role, TransportConfig, open_session
 from tankguard.protocol.validation import choice, number, reraised, string
 from tankguard.services.errors import ServiceConfigError
 from tankguard.services.fci_wire.arm import ArmService
-from tankguard.services.fci_wire.connection import handshake, notice, receive_message
+from tankguard.services.fci_wire.connection import (
+    SERVICE,
+    PortProtocol,
+    handshake,
+    notice,
+    receive_message,
+)
 from tankguard.services.fci_wire.hand import HandSession
 from tankguard.services.fci_wire.hand_packets import (
     HAND_HEADER,
@@ -78,6 +84,22 @@ __all__ = ["FciWireConfig", "FciWireServer", "main"]
 
 _VERSION: Final = struct.pack("<H", LIBRARY_VERSION)  # the robot's, in its Connect reply
 _HAND_VERSION: Final = struct.pack("<H", HAND_VERSION)
+_PROTOCOLS: Final = {
+    ROBOT_PORT: PortProtocol(
+        HEADER,
+        Command,
+        LIBRARY_VERSION,
+        lambda command_id, status: response(Command.CONNECT, command_id, status, _VERSION),
+    ),
+    HAND_PORT: PortProtocol(
+        HAND_HEADER,
+        HandCommand,
+        HAND_VERSION,
+        lambda command_id, status: hand_response(
+            HandCommand.CONNECT, command_id, status, _HAND_VERSION
+        ),
+    ),
+}
 _CLIENT_TIMEOUT_S: Final = 1.0  # a Connect, and a message begun, must come within this
 _MAX_DATAGRAM: Final = 2048
 _LOCKSTEP_PATIENCE_NS: Final = 200_000_000  # lock-step's wait for a command after an answered one
@@ -119,6 +141,10 @@ class FciWireConfig:
             )
 
 
+def _ended(what: str, reason: BaseException) -> None:
+    notice(f"{what} ended: {type(reason).__name__}: {reason}")
+
+
 @dataclass
 class _ArmClient:
     """The robot's client: its TCP connection, the UDP port it named, the robot's own slips
@@ -155,6 +181,7 @@ class FciWireServer:
         self._record: RunRecord | None = None  # the whole record (listen)
         self._truth: SimTruthPublisher | None = None  # the sim's truth (connect, or the record's)
         self._session: zenoh.Session | None = None
+        self._token: zenoh.LivelinessToken | None = None
         self._deadline = None if config.seconds is None else time.monotonic() + config.seconds
 
     def _running(self) -> bool:
@@ -208,6 +235,8 @@ class FciWireServer:
         """From now on the sim's truth, and with whole_record the states sent and the commands
         applied, go to session: ten ticks a Bundle each, each flushing on a tick of its own."""
         keys = RobotKeys(self._config.robot_name)
+        # Alive as every service is, for `tankguard up` to wait on.
+        self._token = session.liveliness().declare_token(keys.alive(SERVICE))
         if whole_record:
             self._record = RunRecord(session, keys, truth=True)
             self._truth = self._record.truth
@@ -326,37 +355,17 @@ class FciWireServer:
         now_ns = time.perf_counter_ns()
         for pending in [p for p in self._pending if p.deadline_ns < now_ns]:
             self._pending.remove(pending)
-            notice(
-                f"the client's connection ended: TimeoutError: no Connect in {_CLIENT_TIMEOUT_S} s"
-            )
+            _ended("the client's connection", TimeoutError(f"no Connect in {_CLIENT_TIMEOUT_S} s"))
             pending.conn.close()
 
     def _connect(self, pending: _Pending) -> None:
         """The client's Connect: a compatible one makes it the port's client."""
         conn = pending.conn
-        robot = pending.port == ROBOT_PORT
         try:
             peer = conn.getpeername()[0]
-            if robot:
-                udp_port = handshake(
-                    conn,
-                    HEADER,
-                    Command,
-                    LIBRARY_VERSION,
-                    lambda id_, status: response(Command.CONNECT, id_, status, _VERSION),
-                )
-            else:
-                udp_port = handshake(
-                    conn,
-                    HAND_HEADER,
-                    HandCommand,
-                    HAND_VERSION,
-                    lambda id_, status: hand_response(
-                        HandCommand.CONNECT, id_, status, _HAND_VERSION
-                    ),
-                )
+            udp_port = handshake(conn, _PROTOCOLS[pending.port])
         except (WireError, OSError) as exc:
-            notice(f"the client's connection ended: {type(exc).__name__}: {exc}")
+            _ended("the client's connection", exc)
             conn.close()
             return
         if udp_port is None:
@@ -365,7 +374,7 @@ class FciWireServer:
         udp = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         udp.bind((self._config.address, 0))
         udp.setblocking(False)
-        if robot:
+        if pending.port == ROBOT_PORT:
             self._arm = _ArmClient(conn, udp, (peer, udp_port))
         else:
             self._hand = HandSession(self._backend.hand, conn, udp, (peer, udp_port))
@@ -378,7 +387,7 @@ class FciWireServer:
             return
         self._arm = None
         if reason is not None:
-            notice(f"the client's connection ended: {type(reason).__name__}: {reason}")
+            _ended("the client's connection", reason)
         if arm.slips:
             notice(f"{arm.slips} ticks slipped by the robot's own stalls (not lost packets)")
         self._robot.client_gone()
@@ -398,7 +407,7 @@ class FciWireServer:
             return
         self._hand = None
         if reason is not None:
-            notice(f"the hand's client left: {type(reason).__name__}: {reason}")
+            _ended("the hand client's connection", reason)
         hand.close()
 
     def _newest_command(self) -> RobotCommand | None:
