@@ -33,8 +33,9 @@ from tankguard.protocol.validation import (
 from tankguard.sim_robot.collision import CollisionThresholds
 from tankguard.sim_robot.errors import CollisionBehaviorError
 
-__all__ = ["FciConfig", "RealtimeConfig"]
+__all__ = ["SERVICE", "FciConfig", "RealtimeConfig"]
 
+SERVICE: Final = "robot-server"  # whose stderr the bridge and its hand worker write to
 _TABLE: Final = "robot_server.fci"
 # Below 50 us no controller over zenoh answers; above 900 us nothing of the 1 ms is left for
 # libfranka's send, the network and the robot's own step.

@@ -17,6 +17,7 @@ from multiprocessing.connection import Connection
 from typing import TYPE_CHECKING, Final, NamedTuple, TypeAlias
 
 from tankguard.backends.errors import FciError
+from tankguard.backends.fci.config import SERVICE
 from tankguard.protocol.messages import GripperGrasp, GripperMove, GripperState
 
 if TYPE_CHECKING:
@@ -24,7 +25,6 @@ if TYPE_CHECKING:
 
 __all__ = ["FciHand", "open_hand"]
 
-_SERVICE: Final = "robot-server"  # whose stderr this is
 _IDLE_READ_S: Final = 0.02
 _START_TIMEOUT_S: Final = 30.0  # a spawned interpreter imports pylibfranka and connects
 
@@ -145,7 +145,7 @@ class FciHand:
             if isinstance(message, _State):
                 self._state = GripperState(0, *message)
             elif isinstance(message, _Failed):  # the worker's end: no more states or results
-                print(f"{_SERVICE}: {message.reason}", file=sys.stderr, flush=True)
+                print(f"{SERVICE}: {message.reason}", file=sys.stderr, flush=True)
                 if self._pending:
                     self._pending.clear()
                     self._result = (False, message.reason)

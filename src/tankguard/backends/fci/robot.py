@@ -17,7 +17,7 @@ import numpy as np
 import pylibfranka
 
 from tankguard.backends.errors import FciError
-from tankguard.backends.fci.config import FciConfig, RealtimeConfig
+from tankguard.backends.fci.config import SERVICE, FciConfig, RealtimeConfig
 from tankguard.backends.fci.hand import FciHand, open_hand
 from tankguard.backends.fci.state import robot_state_from_franka
 from tankguard.backends.seam import Refusal
@@ -27,7 +27,6 @@ from tankguard.sim_robot.collision import CollisionThresholds
 
 __all__ = ["FciBackend", "open_fci"]
 
-SERVICE = "robot-server"
 _REALTIME = {
     RealtimeConfig.ENFORCE: pylibfranka.RealtimeConfig.kEnforce,
     RealtimeConfig.IGNORE: pylibfranka.RealtimeConfig.kIgnore,
