@@ -11,7 +11,6 @@ import numpy as np
 
 from tankguard.backends.sim import SimBackend
 from tankguard.protocol.messages import CollisionBehavior, RobotMode, RobotState, TorqueCommand
-from tankguard.protocol.robot import Vector
 from tankguard.services.errors import ServiceError
 from tankguard.services.fci_wire.connection import notice
 from tankguard.services.fci_wire.model_urdf import arm_urdf
@@ -23,6 +22,7 @@ from tankguard.services.fci_wire.packets import (
     Modes,
     RobotCommand,
     WireError,
+    doubles,
     response,
 )
 
@@ -44,12 +44,6 @@ _REPORTED_SETTERS: Final = {
     Command.SET_NE_TO_EE: 16,
     Command.SET_LOAD: 13,
 }
-
-
-def _doubles(payload: bytes, count: int, what: str) -> Vector:
-    if len(payload) < 8 * count:
-        raise WireError(f"{what}: {len(payload)} bytes, {8 * count} expected")
-    return np.frombuffer(payload, dtype="<f8", count=count).astype(np.float64)
 
 
 @dataclass
@@ -171,7 +165,7 @@ class ArmService:
             self._after_state.append(response(command, command_id, _SUCCESS))
             return None
         if command in _REPORTED_SETTERS:
-            values = _doubles(payload, _REPORTED_SETTERS[command], command.name)
+            values = doubles(payload, _REPORTED_SETTERS[command], command.name)
             if not np.isfinite(values).all():
                 return response(command, command_id, _INVALID_ARGUMENT)
             notice(f"{command.name} accepted (reported, not emulated): {values.tolist()}")
@@ -188,7 +182,7 @@ class ArmService:
 
     def _set_collision_behavior(self, payload: bytes) -> int:
         """The nominal thresholds (the sim has one set; the acceleration phase's are reported)."""
-        arrays = _doubles(payload, 52, "SetCollisionBehavior")
+        arrays = doubles(payload, 52, "SetCollisionBehavior")
         sizes = (7, 7, 7, 7, 6, 6, 6, 6)
         parts = np.split(arrays, np.cumsum(sizes)[:-1])
         lower_acc, upper_acc, lower_torque, upper_torque = parts[:4]

@@ -11,7 +11,6 @@ running action alone; a new action or a Stop preempts the running one, which is 
 from __future__ import annotations
 
 import socket
-import struct
 from collections.abc import Callable
 from typing import Final
 
@@ -19,26 +18,20 @@ from tankguard.backends.sim import SimHand
 from tankguard.protocol.messages import GripperGrasp, GripperMove
 from tankguard.services.fci_wire.connection import notice
 from tankguard.services.fci_wire.hand_packets import (
-    GRASP_REQUEST,
+    GRASP_DOUBLES,
     HAND_STATE,
-    MOVE_REQUEST,
+    MOVE_DOUBLES,
     HandCommand,
     HandStatus,
     hand_response,
 )
-from tankguard.services.fci_wire.packets import Header, WireError
+from tankguard.services.fci_wire.packets import Header, WireError, doubles
 from tankguard.sim_robot.errors import GripperCommandError
 
 __all__ = ["HandSession"]
 
 _STATE_EVERY_TICKS: Final = 16
 _TEMPERATURE: Final = 0  # [degC] the sim's hand has none
-
-
-def _request(layout: struct.Struct, payload: bytes, what: str) -> tuple[float, ...]:
-    if len(payload) < layout.size:
-        raise WireError(f"a {what} of {len(payload)} bytes, {layout.size} expected")
-    return tuple(float(value) for value in layout.unpack_from(payload))
 
 
 class HandSession:
@@ -63,10 +56,10 @@ class HandSession:
         if command is HandCommand.HOMING:
             self._start(header, hand.start_homing)
         elif command is HandCommand.MOVE:
-            width, speed = _request(MOVE_REQUEST, payload, "Move")
+            width, speed = doubles(payload, MOVE_DOUBLES, "Move")
             self._start(header, lambda: hand.start_move(GripperMove(width, speed)))
         elif command is HandCommand.GRASP:
-            width, inner, outer, speed, force = _request(GRASP_REQUEST, payload, "Grasp")
+            width, inner, outer, speed, force = doubles(payload, GRASP_DOUBLES, "Grasp")
             grasp = GripperGrasp(width, speed, force, inner, outer)
             self._start(header, lambda: hand.start_grasp(grasp))
         elif command is HandCommand.STOP:

@@ -13,12 +13,12 @@ from enum import IntEnum
 from typing import Final
 
 __all__ = [
-    "GRASP_REQUEST",
+    "GRASP_DOUBLES",
     "HAND_HEADER",
     "HAND_PORT",
     "HAND_STATE",
     "HAND_VERSION",
-    "MOVE_REQUEST",
+    "MOVE_DOUBLES",
     "HandCommand",
     "HandStatus",
     "hand_response",
@@ -27,8 +27,8 @@ __all__ = [
 HAND_PORT: Final = 1338  # research_interface::gripper::kCommandPort
 HAND_VERSION: Final = 3  # research_interface::gripper::kVersion of libfranka 0.21
 HAND_HEADER: Final = struct.Struct("<HII")  # command, command_id, size (header included)
-MOVE_REQUEST: Final = struct.Struct("<2d")  # width, speed
-GRASP_REQUEST: Final = struct.Struct("<5d")  # width, epsilon inner, outer, speed, force
+MOVE_DOUBLES: Final = 2  # a Move's payload: width, speed
+GRASP_DOUBLES: Final = 5  # a Grasp's: width, epsilon inner, outer, speed, force
 HAND_STATE: Final = struct.Struct("<Idd?H")  # message id, width, max width, grasped, temp.
 
 

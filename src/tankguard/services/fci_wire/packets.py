@@ -16,6 +16,7 @@ import numpy as np
 
 from tankguard.protocol.errors import ProtocolError
 from tankguard.protocol.messages import Errors, RobotState
+from tankguard.protocol.robot import Vector
 from tankguard.services.fci_wire.model_urdf import EndEffector
 
 __all__ = [
@@ -33,6 +34,7 @@ __all__ = [
     "RobotCommand",
     "StatePacker",
     "WireError",
+    "doubles",
     "response",
     "robot_command",
 ]
@@ -84,6 +86,13 @@ class Header(Generic[_E]):
         except ValueError:
             raise WireError(f"unknown command {raw_command} (id {self.command_id})") from None
         self.payload_size = size - layout.size
+
+
+def doubles(payload: bytes, count: int, what: str) -> Vector:
+    """The first count little-endian doubles of a request's payload (WireError if shorter)."""
+    if len(payload) < 8 * count:
+        raise WireError(f"a {what} of {len(payload)} bytes, {8 * count} expected")
+    return np.frombuffer(payload, dtype="<f8", count=count).astype(np.float64)
 
 
 def response(command: Command, command_id: int, status: int, payload: bytes = b"") -> bytes:
