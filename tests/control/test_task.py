@@ -24,6 +24,7 @@ from tankguard.control.task_loader import (
 )
 from tankguard.control.task_parameters import BaselineParameters, ControllerParameters
 from tankguard.control.task_schema import GripperAction, GripperActionKind, Phase, Pose, Task
+from tankguard.protocol.body_regions import BodyRegion
 from tankguard.protocol.environment import PegInHole
 
 MINIMAL = """
@@ -90,6 +91,15 @@ def test_the_default_task_is_the_thesis_peg_in_hole(task: Task) -> None:
     assert behavior.lower_force == defaults.collision_behavior.lower_force
     for pose in task.poses:
         np.testing.assert_allclose(pose.rotation(), TCP_DOWN, atol=1e-12)
+
+
+def test_every_phase_of_the_default_task_names_the_regions_it_may_meet(task: Task) -> None:
+    # an operator beside the table: hands and forearms anywhere, upper arm and chest where
+    # the arm sweeps across (approach, transfer)
+    for phase in task.phases:
+        assert {BodyRegion.HAND, BodyRegion.LOWER_ARM} <= set(phase.regions), phase.name
+    sweeping = {p.name for p in task.phases if BodyRegion.CHEST in p.regions}
+    assert sweeping == {"approach", "transfer"}
 
 
 def test_the_default_poses_follow_from_the_environment(task: Task) -> None:
@@ -379,6 +389,19 @@ CASES: list[tuple[str, Callable[[dict[str, Any]], None], str, str]] = [
         "rotational_k_max",
     ),
     ("name type", _set(("name",), 3), "name", "string"),
+    (
+        "unknown region",
+        _set(("phases", 0, "regions"), ["hand", "elbow"]),
+        "phases[0].regions[1]",
+        "one of skull, face, neck",
+    ),
+    ("regions as text", _set(("phases", 0, "regions"), "hand"), "phases[0].regions", "a list"),
+    (
+        "region twice",
+        _set(("phases", 1, "regions"), ["chest", "chest"]),
+        "phases[1].regions",
+        "named twice",
+    ),
 ]
 
 

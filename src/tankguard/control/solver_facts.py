@@ -7,6 +7,7 @@ import dataclasses
 from collections.abc import Mapping
 from dataclasses import MISSING, dataclass
 
+from tankguard.control.pre_impact import PoiMargin, margins_from_json
 from tankguard.protocol.json_record import JsonRecord
 from tankguard.protocol.validation import (
     ValidationError,
@@ -32,7 +33,8 @@ class SolverFacts(JsonRecord):
     phase_end_errors_mm: each phase end's distance from its target [mm]; peak_stiffness
     (k_o [N m/rad], k_p, k_v [N/m]), peak_torque_rate [N m/s], peak_spring_energy_j [J]: the
     plan's peaks; parameters: the weights and bounds it solved with; alpha: the stiffness
-    splines' coefficients (3 x n_coefs, row-major)."""
+    splines' coefficients (3 x n_coefs, row-major); pre_impact: each point of interest's least
+    margin per phase that names body regions (control.pre_impact; none in an older file)."""
 
     problem: str
     solver: str
@@ -49,6 +51,7 @@ class SolverFacts(JsonRecord):
     parameters: Mapping[str, object]
     alpha: tuple[float, ...]
     dual_infeasibility: float | None = None
+    pre_impact: tuple[PoiMargin, ...] = ()
 
     @classmethod
     def from_json(cls, data: Mapping[str, object]) -> SolverFacts:
@@ -75,4 +78,5 @@ class SolverFacts(JsonRecord):
             parameters=dict(table("parameters", data["parameters"])),
             alpha=numbers("alpha", data["alpha"]),
             dual_infeasibility=None if dual is None else number("dual_infeasibility", dual),
+            pre_impact=margins_from_json(data.get("pre_impact", [])),
         )

@@ -14,6 +14,7 @@ A task is TOML (the shipped default: ``tasks/peg_in_hole.toml`` beside this modu
     pose = "above_peg"                         # a name from [poses]
     duration = 5.0                             # [s] > 0: reach the pose in this time
     gripper = { action = "move", width = 0.08, speed = 0.1 }   # optional, at the phase's END
+    regions = ["hand", "lower_arm"]            # optional: who may be met (pre-impact limits)
 
     [environment]                              # protocol.environment.PegInHole's keys
     [controller]                               # Tables I and II, see ControllerParameters
@@ -24,6 +25,11 @@ A phase may name a ``baseline_pose``: where the fixed-stiffness baseline aims it
 instead of ``pose`` (a pre-load: to push with a given force, a fixed spring must aim past the
 target); the optimised plan always aims at ``pose``, the target itself, and chooses its
 stiffness to get there.
+
+A phase's ``regions`` (protocol.body_regions' names) are the body parts a person may put in the
+arm's way during it: the plan keeps each point of interest's speed within those regions'
+ISO/TS 15066 transient limits there (control.pre_impact), or is refused naming the one it
+cannot.
 
 Gripper actions: ``grasp`` (width, speed, force required; epsilon_inner, epsilon_outer default
 0.005 m), ``move`` (width, speed), ``homing`` (no keys). rpy is roll about x, then pitch about

@@ -25,6 +25,7 @@ from tankguard.control.errors import TaskFileError
 from tankguard.control.rotations import quaternion_from_rpy, rotation_matrix
 from tankguard.control.task_checks import checked, require, within
 from tankguard.control.task_parameters import ControllerParameters
+from tankguard.protocol.body_regions import BodyRegion
 from tankguard.protocol.environment import PegInHole
 from tankguard.protocol.robot import (
     GRIPPER_DEFAULT_EPSILON,
@@ -193,13 +194,18 @@ class GripperAction:
 
 @dataclass(frozen=True, slots=True)
 class Phase:
-    """Move the TCP to ``pose`` within ``duration`` [s] > 0, then run ``gripper`` (if any)."""
+    """Move the TCP to ``pose`` within ``duration`` [s] > 0, then run ``gripper`` (if any).
+
+    regions: the body regions (ISO/TS 15066's) a person may put in the arm's way during the
+    phase; the plan keeps every point of interest within their transient limits there.
+    """
 
     name: str
     pose: str
     duration: float
     gripper: GripperAction | None = None
     baseline_pose: str | None = None
+    regions: tuple[BodyRegion, ...] = ()
 
     @checked
     def __post_init__(self) -> None:
@@ -212,12 +218,22 @@ class Phase:
         )
         if self.gripper is not None and not isinstance(self.gripper, GripperAction):
             raise TaskFileError(f"expected a gripper action, got {self.gripper!r}", "gripper")
+        if not isinstance(self.regions, tuple | list):
+            raise TaskFileError(f"expected a list of body regions, got {self.regions!r}", "regions")
+        regions = tuple(
+            choice(f"regions[{i}]", region, BodyRegion) for i, region in enumerate(self.regions)
+        )
+        if len(set(regions)) != len(regions):
+            raise TaskFileError(f"a region is named twice: {list(regions)}", "regions")
+        object.__setattr__(self, "regions", regions)
 
     @classmethod
     @checked
     def from_mapping(cls, mapping: Mapping[str, object]) -> Phase:
         """From one [[phases]] table."""
-        reject_unknown(mapping, ("name", "pose", "duration", "gripper", "baseline_pose"), "a phase")
+        reject_unknown(
+            mapping, ("name", "pose", "duration", "gripper", "baseline_pose", "regions"), "a phase"
+        )
         require(mapping, "name", "a phase", " (a string)")
         require(mapping, "pose", "a phase", " (a name from [poses])")
         require(mapping, "duration", "a phase", " (a number > 0 [s])")
@@ -225,7 +241,7 @@ class Phase:
         if "gripper" in mapping:
             with within("gripper"):
                 gripper = GripperAction.from_mapping(table("", mapping["gripper"]))
-        keys = ("name", "pose", "duration", "baseline_pose")
+        keys = ("name", "pose", "duration", "baseline_pose", "regions")
         return construct(cls, {**{k: mapping[k] for k in keys if k in mapping}, "gripper": gripper})
 
     @property

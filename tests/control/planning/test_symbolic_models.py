@@ -7,10 +7,12 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from tankguard.control.errors import ControlError
 from tankguard.control.planning.bspline import basis_matrix
 from tankguard.control.planning.double_pendulum import TIP_FRAME, double_pendulum_model
 from tankguard.control.planning.symbolic_dynamics import SymbolicArm
 from tankguard.control.planning.symbolic_spring import spring_wrench
+from tankguard.control.points_of_interest import anchors, panda_points_of_interest, poi_motion
 from tankguard.control.robot_model import RobotModel
 from tankguard.control.spatial_spring import SpatialSpring
 from tankguard.protocol.robot import TCP_FRAME
@@ -55,6 +57,34 @@ def test_the_panda_matches_pinocchio(model: RobotModel, weight: float) -> None:
         np.testing.assert_allclose(R, T[:3, :3], atol=1e-12)
         np.testing.assert_allclose(p.ravel(), T[:3, 3], atol=1e-12)
         np.testing.assert_allclose(J, jacobian, atol=1e-12)
+
+
+def test_the_points_of_interest_move_as_pinocchio_says(model: RobotModel) -> None:
+    bare = model.pinocchio_model
+    arm = SymbolicArm(bare, TCP_FRAME)
+    q_sym = ca.SX.sym("q", 7)
+    pois = panda_points_of_interest((0.0, 0.0, 0.085))
+    functions = [
+        ca.Function(a.name, [q_sym], list(arm.point_kinematics(q_sym, a.joint, a.point)))
+        for a in anchors(bare, pois)
+    ]
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        q = rng.uniform(-1.5, 1.5, 7)
+        dq = rng.normal(size=7)
+        motion = poi_motion(bare, bare, pois, q[None, :], dq[None, :], np.ones(1))
+        data = bare.createData()
+        pin.framesForwardKinematics(bare, data, q)
+        for poi, function in zip(pois, functions, strict=True):
+            position, jacobian = (np.array(v) for v in function(q))
+            frame = data.oMf[bare.getFrameId(poi.frame)]
+            np.testing.assert_allclose(
+                position.ravel(), frame.act(np.array(poi.offset)), atol=1e-12
+            )
+            speed = np.linalg.norm(jacobian @ dq)
+            assert speed == pytest.approx(motion.speed[0, motion.names.index(poi.name)], rel=1e-10)
+    with pytest.raises(ControlError, match="joint index 8"):
+        arm.point_kinematics(q_sym, 8, np.zeros(3))
 
 
 def test_the_double_pendulum_matches_pinocchio() -> None:

@@ -15,10 +15,17 @@ from typing import Final
 import numpy as np
 import pinocchio as pin
 
-from tankguard.control.planning.problem import PlanningProblem, StiffnessBounds, frame_on_grid
+from tankguard.control.planning.problem import (
+    PlanningProblem,
+    PreImpact,
+    StiffnessBounds,
+    frame_on_grid,
+)
+from tankguard.control.points_of_interest import PointOfInterest
 from tankguard.control.task_parameters import ControllerParameters, PlanningParameters
 from tankguard.control.task_schema import Phase, Pose, Task
 from tankguard.control.timeline import PhaseTimeline
+from tankguard.protocol.body_regions import BODY_REGIONS, BodyRegion
 from tankguard.protocol.robot import Vector
 
 __all__ = ["LINK_LENGTH", "LINK_MASS", "double_pendulum_model", "double_pendulum_problem"]
@@ -54,9 +61,15 @@ def _tip(model: pin.Model, q: Vector) -> Vector:
 
 
 def double_pendulum_problem(
-    parameters: PlanningParameters | None = None, *, k_max: float = 1e4
+    parameters: PlanningParameters | None = None,
+    *,
+    k_max: float = 1e4,
+    regions: tuple[BodyRegion, ...] = (),
+    duration: float = _DURATION,
 ) -> PlanningProblem:
-    """The case study; planning parameters as given (default: PlanningParameters's)."""
+    """The case study; planning parameters as given (default: PlanningParameters's); regions:
+    the body regions both phases may meet, the tip their one point of interest; duration [s]
+    of each phase."""
     model = double_pendulum_model()
     q0 = np.array(_START)
     reached = tuple(_tip(model, np.array(q)) for q in _TARGETS)
@@ -64,10 +77,12 @@ def double_pendulum_problem(
         Pose(f"pose{i}", tuple(T[:3, 3]), tuple(pin.Quaternion(T[:3, :3]).coeffs()[[3, 0, 1, 2]]))
         for i, T in enumerate(reached)
     )
-    phases = tuple(Phase(f"phase{i}", pose.name, _DURATION) for i, pose in enumerate(poses))
+    phases = tuple(
+        Phase(f"phase{i}", pose.name, duration, regions=regions) for i, pose in enumerate(poses)
+    )
     planning = parameters if parameters is not None else PlanningParameters()
     controller = replace(
-        ControllerParameters(), t_final=2 * _DURATION, n_coefs=10, k_max=k_max, planning=planning
+        ControllerParameters(), t_final=2 * duration, n_coefs=10, k_max=k_max, planning=planning
     )
     task = Task("double_pendulum", poses, phases, controller=controller)
     dt = planning.dt
@@ -95,4 +110,8 @@ def double_pendulum_problem(
         damping_mass=(2 * LINK_MASS * (2 * LINK_LENGTH) ** 2, 2 * LINK_MASS),
         nullspace=(0.0, 0.0),
         initial_stiffness=(10.0, 200.0, 200.0),
+        pre_impact=PreImpact(
+            (PointOfInterest("tip", TIP_FRAME),),
+            tuple((phase.name, tuple(BODY_REGIONS[r] for r in phase.regions)) for phase in phases),
+        ),
     )

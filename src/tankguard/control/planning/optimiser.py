@@ -15,8 +15,15 @@ over the horizon with CasADi's mapaccum, and the cost is
 
 |.| and (.)^+ are smoothed (sqrt(x^2 + e^2)) so the gradient exists everywhere. The TCP must
 end each phase within position_tolerance of its target: a constraint, so a task the arm cannot
-do ends with the solver's status instead of a plan. Bounds on the coefficients bound k(t) for
-all t (bspline). IPOPT with a limited-memory Hessian; the exact gradient by reverse-mode AD.
+do ends with the solver's status instead of a plan. Pre-impact safety is one more: in each phase
+that names body regions, every point of interest's transferable energy 1/2 mu |v|^2 stays
+within each region's F^2 / (2K) at every step (control.pre_impact), as the sum of the squared
+relative excesses, at most _PRE_IMPACT_TOLERANCE^2: one constraint row (each row costs the
+solver a reverse sweep of the rollout), exactly zero with a zero gradient wherever the limits
+hold, so a task within them plans as it would without them. A plan that still breaks a limit
+is refused (control.pre_impact.PreImpactError) naming the point, the phase and the speed it
+would need. Bounds on the coefficients bound k(t) for all t (bspline). IPOPT with a
+limited-memory Hessian; the exact gradient by reverse-mode AD.
 """
 
 from __future__ import annotations
@@ -29,7 +36,7 @@ import tempfile
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Final, TypeAlias
+from typing import Final, NamedTuple, TypeAlias
 
 import casadi as ca
 import numpy as np
@@ -40,7 +47,15 @@ from tankguard.control.errors import ControlError
 from tankguard.control.plan import Plan
 from tankguard.control.planning.bspline import basis_matrix
 from tankguard.control.planning.closed_loop import closed_loop_step, tcp_pose_function
-from tankguard.control.planning.problem import PlanningProblem
+from tankguard.control.planning.problem import PlanningProblem, PreImpact
+from tankguard.control.planning.symbolic_dynamics import SymbolicArm
+from tankguard.control.points_of_interest import HELD_WEIGHT, anchors, poi_motion
+from tankguard.control.pre_impact import (
+    PoiMargin,
+    check_margins,
+    energy_limit,
+    pre_impact_margins,
+)
 from tankguard.control.solver_facts import SolverFacts
 from tankguard.control.spatial_spring import SpatialSpring
 from tankguard.control.task_parameters import MetabolicCost
@@ -68,6 +83,8 @@ _SMOOTHING: Final = 1e-3  # e of the smoothed |x| and (x)^+, in each term's own 
 # <= 1.001, so d <= 1.0005 tol.
 _CONSTRAINT_SLACK: Final = 5e-4
 _SUCCESS: Final = frozenset({"Solve_Succeeded", "Solved_To_Acceptable_Level"})
+# The pre-impact row: sum of ((E / E_max - 1)^+)^2 over steps, points and regions <= this^2.
+_PRE_IMPACT_TOLERANCE: Final = 0.01
 
 
 class PlanningError(ControlError):
@@ -211,6 +228,11 @@ class _Rollout:
         self.roll = self.step.mapaccum("rollout", n)
         self.upper = np.repeat(np.array(problem.bounds.upper), self.n_coefs)
         self.lower = np.repeat(np.array(problem.bounds.lower), self.n_coefs)
+        self.poi: _PoiTerms | None = None
+        if problem.pre_impact is not None and problem.pre_impact.constrained:
+            function, _ = _compiled(_poi_function(problem, problem.pre_impact), compiler)
+            held = tuple(a.held for a in anchors(problem.bare, problem.pre_impact.pois))
+            self.poi = _PoiTerms(function, np.array(held))
 
     def alpha(self, z: Symbolic) -> Symbolic:
         """The coefficients from the variables z = log(alpha) (k_o's, k_p's, k_v's): the pose
@@ -232,12 +254,68 @@ class _Rollout:
         return alpha, stiffness, ca.horzcat(x0, states), tau
 
 
+class _PoiTerms(NamedTuple):
+    """The points of interest's function (_poi_function) and which of them are held."""
+
+    function: ca.Function
+    held: Vector
+
+
+def _poi_function(problem: PlanningProblem, pre_impact: PreImpact) -> ca.Function:
+    """poi(x, weight) -> (s, a): per point of interest |v|^2 and v^T J M^-1 J^T v (so that its
+    reflected mass along its motion is s / a), M with the payload blended in by weight."""
+    arm = SymbolicArm(problem.bare, problem.tcp_frame, problem.loaded)
+    nq = arm.nq
+    x = ca.SX.sym("x", 2 * nq)
+    weight = ca.SX.sym("weight")
+    q, dq = x[:nq], x[nq:]
+    mass = arm.mass(q, weight=weight)
+    speeds_sq, pulls = [], []
+    for anchor in anchors(problem.bare, pre_impact.pois):
+        _, jacobian = arm.point_kinematics(q, anchor.joint, anchor.point)
+        v = ca.mtimes(jacobian, dq)
+        speeds_sq.append(ca.sumsqr(v))
+        pulls.append(ca.mtimes(jacobian.T, v))
+    pull = ca.horzcat(*pulls)
+    inverse = ca.sum1(pull * ca.solve(mass, pull)).T
+    outputs = [ca.vertcat(*speeds_sq), inverse]
+    return ca.Function("poi", [x, weight], outputs, ["x", "w"], ["s", "a"])
+
+
+def _pre_impact_excess(problem: PlanningProblem, poi: _PoiTerms, states: Symbolic) -> Symbolic:
+    """The pre-impact row (see the module's docstring), in units of its tolerance's square."""
+    excess: Symbolic = ca.DM(0.0)
+    for phase in problem.phase_regions():
+        if not phase.regions:
+            continue
+        steps = list(range(phase.start, phase.end + 1))
+        speed_sq, inverse = poi.function.map(len(steps))(
+            states[:, steps], ca.DM(problem.payload[steps]).T
+        )
+        present = np.logical_not(poi.held)[:, None] | (
+            problem.payload[steps][None, :] >= HELD_WEIGHT
+        )
+        for region in phase.regions:
+            energy = 0.5 * speed_sq**2 / (inverse + speed_sq / region.mass + 1e-12)
+            over = ca.fmax(energy / energy_limit(region) - 1.0, 0.0) * ca.DM(present.astype(float))
+            excess += ca.sumsqr(over)
+    return excess / _PRE_IMPACT_TOLERANCE**2
+
+
 class _ProgressCallback(ca.Callback):
     """IPOPT's per-iteration hook: reports the iteration, the cost and the violation."""
 
-    def __init__(self, nx: int, ng: int, tolerance: float, report: Callable[[Progress], None]):
+    def __init__(
+        self,
+        nx: int,
+        ng: int,
+        phase_ends: int,
+        tolerance: float,
+        report: Callable[[Progress], None],
+    ) -> None:
+        """ng: the constraint rows, of which the first phase_ends are the phase ends'."""
         ca.Callback.__init__(self)
-        self._nx, self._ng = nx, ng
+        self._nx, self._ng, self._phase_ends = nx, ng, phase_ends
         self._tolerance = tolerance
         self._report = report
         self.iterations = 0
@@ -267,7 +345,7 @@ class _ProgressCallback(ca.Callback):
         return ca.Sparsity(0, 0)
 
     def eval(self, arg: Sequence[ca.DM]) -> list[int]:
-        scaled = np.array(arg[ca.nlpsol_out().index("g")]).ravel()
+        scaled = np.array(arg[ca.nlpsol_out().index("g")]).ravel()[: self._phase_ends]
         worst = float(np.sqrt(max(scaled.max(), 0.0))) * self._tolerance
         self._report(
             Progress(
@@ -287,13 +365,17 @@ def _gravity_of_arm(model: pin.Model, q: Vector) -> Vector:
 
 
 def _objective_and_constraints(rollout: _Rollout, z: ca.MX) -> tuple[Symbolic, Symbolic]:
-    """J_t and the phase ends' squared distances in units of the tolerance's square (<= 1)."""
+    """J_t and the constraint rows, each <= 1: the phase ends' squared distances in units of the
+    tolerance's square, then the pre-impact row when a phase names regions."""
     problem = rollout.problem
     nq = problem.bare.nq
     alpha, _, states, tau = rollout.trajectory(z)
     costs = trajectory_costs(problem, states[:nq, :], states[nq:, :], tau, alpha, rollout.tcp)
     tolerance = problem.parameters.planning.position_tolerance
-    return ca.sum1(ca.vertcat(*costs.terms.values())), costs.position_errors_sq / tolerance**2
+    rows = [costs.position_errors_sq / tolerance**2]
+    if rollout.poi is not None:
+        rows.append(_pre_impact_excess(problem, rollout.poi, states))
+    return ca.sum1(ca.vertcat(*costs.terms.values())), ca.vertcat(*rows)
 
 
 def objective_function(problem: PlanningProblem, *, compiler: str | None = "auto") -> ca.Function:
@@ -324,7 +406,11 @@ def optimise(
     z = ca.MX.sym("z", n_vars)
     objective, g = _objective_and_constraints(rollout, z)
     callback = _ProgressCallback(
-        n_vars, g.numel(), planning.position_tolerance, progress or (lambda _: None)
+        n_vars,
+        g.numel(),
+        len(problem.phase_end_steps),
+        planning.position_tolerance,
+        progress or (lambda _: None),
     )
     solver = ca.nlpsol(
         "task_based",
@@ -359,9 +445,11 @@ def optimise(
     status = str(stats["return_status"])
     solve_s = time.perf_counter() - started
     z_opt = np.array(result["x"]).ravel()
-    distances = np.sqrt(np.maximum(np.array(result["g"]).ravel(), 0.0))
-    distances *= planning.position_tolerance
+    phase_rows = np.array(result["g"]).ravel()[: len(problem.phase_end_steps)]
+    distances = np.sqrt(np.maximum(phase_rows, 0.0)) * planning.position_tolerance
     worst = float(distances.max())
+    margins = _margins(problem, rollout, z_opt)
+    check_margins(margins, problem.name)
     if status not in _SUCCESS or worst > planning.position_tolerance * (1 + _CONSTRAINT_SLACK):
         raise PlanningError(
             f"no plan for {problem.name}: the solver ended with {status} after "
@@ -370,7 +458,26 @@ def optimise(
             status,
         )
     iterations, dual = int(stats["iter_count"]), float(stats["iterations"]["inf_du"][-1])
-    return _plan(problem, rollout, z_opt, (status, iterations, dual), solve_s, distances)
+    end = (status, iterations, dual)
+    return _plan(problem, rollout, z_opt, end, solve_s, (distances, margins))
+
+
+def _margins(problem: PlanningProblem, rollout: _Rollout, z: Vector) -> tuple[PoiMargin, ...]:
+    """The trajectory's pre-impact margins, from pinocchio (not the optimiser's own model)."""
+    if problem.pre_impact is None or not problem.pre_impact.constrained:
+        return ()
+    nq = problem.bare.nq
+    states = np.array(ca.evalf(rollout.trajectory(ca.DM(z))[2]))
+    loaded = problem.loaded if problem.loaded is not None else problem.bare
+    motion = poi_motion(
+        problem.bare,
+        loaded,
+        problem.pre_impact.pois,
+        states[:nq].T,
+        states[nq:].T,
+        problem.payload,
+    )
+    return pre_impact_margins(motion, problem.phase_regions(), problem.dt)
 
 
 def _plan(
@@ -379,11 +486,13 @@ def _plan(
     z_opt: Vector,
     end: tuple[str, int, float],
     solve_s: float,
-    distances: Vector,
+    checks: tuple[Vector, tuple[PoiMargin, ...]],
 ) -> Plan:
     """The plan and its facts from the optimum's rollout (eq. 19); end: the solver's status,
-    iterations and final dual infeasibility."""
+    iterations and final dual infeasibility; checks: the phase ends' distances [m] and the
+    pre-impact margins."""
     status, iterations, dual = end
+    distances, margins = checks
     nq = problem.bare.nq
     alpha, stiffness, states, tau = (ca.evalf(v) for v in rollout.trajectory(ca.DM(z_opt)))
     states_np = np.array(states)
@@ -412,6 +521,7 @@ def _plan(
         parameters=_parameters(problem),
         alpha=tuple(np.array(alpha).ravel().tolist()),
         dual_infeasibility=dual,
+        pre_impact=margins,
     )
     return Plan(
         task_hash=problem.task_hash,

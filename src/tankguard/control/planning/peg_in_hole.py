@@ -6,7 +6,9 @@ baseline_pose): the thesis's recommendation of a frame that moves smoothly rathe
 at the switches, so that the torque stays continuous whatever the stiffness. The null-space
 posture and the payload's weight follow the baseline's schedules (posture_reference,
 PayloadSchedule). m of eq. (16) is the upper bound of the Cartesian inertia
-Lambda = (J M^-1 J^T)^-1 over the phases' postures, rotational and translational blocks.
+Lambda = (J M^-1 J^T)^-1 over the phases' postures, rotational and translational blocks. The
+points of interest are the Panda's (control.points_of_interest), the peg's tip among them when
+the task grasps it; each phase's body regions come from the task file.
 """
 
 from __future__ import annotations
@@ -18,13 +20,16 @@ from tankguard.control.payload import PayloadSchedule, peg_com_in_tcp
 from tankguard.control.planning.problem import (
     PlanningProblem,
     PlateContact,
+    PreImpact,
     StiffnessBounds,
     frame_on_grid,
 )
+from tankguard.control.points_of_interest import panda_points_of_interest
 from tankguard.control.robot_model import RobotModel
 from tankguard.control.task_loader import phase_joint_positions
 from tankguard.control.task_schema import GripperActionKind, Task
 from tankguard.control.timeline import PhaseTimeline
+from tankguard.protocol.body_regions import BODY_REGIONS
 from tankguard.protocol.robot import Q_START, TCP_FRAME, Vector
 
 __all__ = ["cartesian_inertia_bound", "problem_from_task"]
@@ -72,6 +77,7 @@ def problem_from_task(task: Task, model: RobotModel | None = None) -> PlanningPr
         if phase.gripper is not None
     )
     baseline = parameters.baseline
+    tip_in_tcp = _tip_in_tcp(task)
     return PlanningProblem(
         name=task.name,
         task_hash=task.content_hash,
@@ -99,9 +105,15 @@ def problem_from_task(task: Task, model: RobotModel | None = None) -> PlanningPr
         contact=PlateContact(
             plate_z=world.plate_rest[2],
             stiffness=world.spring_stiffness,
-            tip_in_tcp=_tip_in_tcp(task),
+            tip_in_tcp=tip_in_tcp,
             centre_xy=world.block_xy,
             half_width=world.peg_radius + world.hole_clearance,
         ),
         gripper=gripper,
+        pre_impact=PreImpact(
+            panda_points_of_interest(tip_in_tcp if task.first_grasp() is not None else None),
+            tuple(
+                (phase.name, tuple(BODY_REGIONS[r] for r in phase.regions)) for phase in task.phases
+            ),
+        ),
     )

@@ -16,13 +16,23 @@ import numpy as np
 import pinocchio as pin
 
 from tankguard.control.errors import ControlError
+from tankguard.control.points_of_interest import PointOfInterest
+from tankguard.control.pre_impact import PhaseRegions
 from tankguard.control.task_parameters import ControllerParameters
 from tankguard.control.task_schema import GripperAction
 from tankguard.control.timeline import PhaseTimeline
 from tankguard.control.virtual_frame import VirtualFrameSample, VirtualFrameTrajectory
+from tankguard.protocol.body_regions import RegionModel
 from tankguard.protocol.robot import Vector
 
-__all__ = ["FrameOnGrid", "PlanningProblem", "PlateContact", "StiffnessBounds", "frame_on_grid"]
+__all__ = [
+    "FrameOnGrid",
+    "PlanningProblem",
+    "PlateContact",
+    "PreImpact",
+    "StiffnessBounds",
+    "frame_on_grid",
+]
 
 
 @dataclass(frozen=True)
@@ -39,6 +49,20 @@ class PlateContact:
     tip_in_tcp: tuple[float, float, float]
     centre_xy: tuple[float, float]
     half_width: float
+
+
+@dataclass(frozen=True)
+class PreImpact:
+    """Pre-impact safety's data: the points of interest, and per phase its name and the body
+    regions it may meet (control.pre_impact)."""
+
+    pois: tuple[PointOfInterest, ...]
+    phases: tuple[tuple[str, tuple[RegionModel, ...]], ...]
+
+    @property
+    def constrained(self) -> bool:
+        """Whether any phase names a region."""
+        return any(regions for _, regions in self.phases)
 
 
 @dataclass(frozen=True)
@@ -95,6 +119,7 @@ class PlanningProblem:
     initial_stiffness: tuple[float, float, float]
     contact: PlateContact | None = None
     gripper: tuple[tuple[float, GripperAction], ...] = ()
+    pre_impact: PreImpact | None = None
 
     def __post_init__(self) -> None:
         rows = self.frame_position.shape[0]
@@ -115,6 +140,8 @@ class PlanningProblem:
             0 < k <= rows - 1 for k in self.phase_end_steps
         ):
             raise ControlError("every phase needs a target and an end step on the grid")
+        if self.pre_impact is not None and len(self.pre_impact.phases) != len(self.targets):
+            raise ControlError("pre_impact needs one entry per phase")
 
     @property
     def n_steps(self) -> int:
@@ -125,6 +152,19 @@ class PlanningProblem:
     def duration(self) -> float:
         """The horizon [s]."""
         return self.n_steps * self.dt
+
+    def phase_regions(self) -> tuple[PhaseRegions, ...]:
+        """Each phase's steps [start, end] and the regions it may meet (none without
+        pre_impact)."""
+        if self.pre_impact is None:
+            return ()
+        starts = (0, *self.phase_end_steps[:-1])
+        return tuple(
+            PhaseRegions(name, start, end, regions)
+            for (name, regions), start, end in zip(
+                self.pre_impact.phases, starts, self.phase_end_steps, strict=True
+            )
+        )
 
     def step_parameters(self) -> Vector:
         """Per step, the frame (R row-major, p, twist), posture and payload: (n+1, 19 + nq)."""

@@ -193,19 +193,42 @@ class SymbolicArm:
             columns.append(self.rnea(q, zero, unit, weight=weight, gravity=False))
         return ca.horzcat(*columns)
 
-    def kinematics(self, q: ca.SX) -> SymbolicKinematics:
-        """The TCP's pose in the base frame and its zero Jacobian (LOCAL_WORLD_ALIGNED)."""
+    def _chain(self, q: ca.SX) -> list[tuple[ca.SX, ca.SX, ca.SX]]:
+        """Each joint's frame in the base at q: (R, origin, axis), axis R's column of the joint."""
         R = ca.SX.eye(3)
         p = ca.SX.zeros(3)
-        origins, axes = [], []
+        chain = []
         for i, (R_i, p_i) in enumerate(self._placements(q)):
             p = p + ca.mtimes(R, p_i)
             R = ca.mtimes(R, R_i)
-            origins.append(p)
-            axes.append(R[:, self._bodies[i].axis])
+            chain.append((R, p, R[:, self._bodies[i].axis]))
+        return chain
+
+    @staticmethod
+    def _linear_jacobian(
+        chain: list[tuple[ca.SX, ca.SX, ca.SX]], point: ca.SX, joints: int
+    ) -> ca.SX:
+        """The linear velocity's Jacobian of a point moved by the first joints, zero beyond."""
+        columns = [ca.cross(z, point - o) for _, o, z in chain[:joints]]
+        columns += [ca.SX.zeros(3)] * (len(chain) - joints)
+        return ca.horzcat(*columns)
+
+    def kinematics(self, q: ca.SX) -> SymbolicKinematics:
+        """The TCP's pose in the base frame and its zero Jacobian (LOCAL_WORLD_ALIGNED)."""
+        chain = self._chain(q)
+        R, p, _ = chain[-1]
         p_tcp = p + ca.mtimes(R, ca.SX(self._tcp_p))
         R_tcp = ca.mtimes(R, ca.SX(self._tcp_R))
-        columns = [
-            ca.vertcat(ca.cross(z, p_tcp - o), z) for z, o in zip(axes, origins, strict=True)
-        ]
-        return SymbolicKinematics(R_tcp, p_tcp, ca.horzcat(*columns))
+        linear = self._linear_jacobian(chain, p_tcp, len(chain))
+        angular = ca.horzcat(*(z for _, _, z in chain))
+        return SymbolicKinematics(R_tcp, p_tcp, ca.vertcat(linear, angular))
+
+    def point_kinematics(self, q: ca.SX, joint: int, point: Vector) -> tuple[ca.SX, ca.SX]:
+        """(position, linear Jacobian 3 x nq) in the base frame of a point fixed in joint's
+        frame (pinocchio's joint index, 1..nq) at point [m]."""
+        if not 1 <= joint <= self.nq:
+            raise ControlError(f"joint index {joint} is not one of the arm's 1..{self.nq}")
+        chain = self._chain(q)
+        R, origin, _ = chain[joint - 1]
+        position = origin + ca.mtimes(R, ca.SX(point))
+        return position, self._linear_jacobian(chain, position, joint)
