@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -22,11 +23,25 @@ def test_report_of_a_baseline_run_has_its_figures_and_notes(
 ) -> None:
     out = tmp_path / "report"
     assert tankguard_main(["report", str(recording), "-o", str(out)]) == 0
-    assert {p.name for p in out.glob("*.png")} == {"torques.png", "joints.png", "tcp.png"}
+    figures = {"torques.png", "joints.png", "tcp.png", "pre_impact.png"}
+    assert {p.name for p in out.glob("*.png")} == figures
     page = (out / "index.html").read_text()
-    for name in ("torques.png", "joints.png", "tcp.png", "task_completed", "no TankState"):
+    for name in (*figures, "task_completed", "no TankState"):
         assert name in page
     assert "no tank figure" in capsys.readouterr().out
+
+
+def test_report_of_a_task_naming_no_region_says_why_it_draws_no_limits(
+    recording: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    shipped = resources.files("tankguard.control").joinpath("tasks", "peg_in_hole.toml")
+    lines = shipped.read_text(encoding="utf-8").splitlines()
+    task = tmp_path / "no_regions.toml"
+    task.write_text("\n".join(line for line in lines if not line.startswith("regions")))
+    out = tmp_path / "report"
+    assert tankguard_main(["report", str(recording), "-o", str(out), "--task", str(task)]) == 0
+    assert not (out / "pre_impact.png").exists()
+    assert "pre-impact: no task naming body regions" in capsys.readouterr().out
 
 
 def _truncated(recording: Path, tmp_path: Path) -> Path:

@@ -120,7 +120,8 @@ def test_info_and_report_take_a_bag(bag: Path, tmp_path: Path) -> None:
     assert tankguard_main(["report", str(bag), "-o", str(out)]) == 0
     page = (out / "index.html").read_text()
     assert "no sim world truth" in page
-    assert {p.name for p in out.glob("*.png")} == {"torques.png", "joints.png", "tcp.png"}
+    figures = {"torques.png", "joints.png", "tcp.png", "pre_impact.png"}
+    assert {p.name for p in out.glob("*.png")} == figures
 
 
 def test_a_bag_without_franka_states_is_named(tmp_path: Path) -> None:

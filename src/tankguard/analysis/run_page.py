@@ -8,7 +8,9 @@ tau_TB, while the tanks were coupled (after a detection the command is the react
 A plan that is not the run's (its content hash differs from the run's STARTED SafetyEvent) is
 refused. Joints (Fig. 10): q against the plan's q*. Tanks (Figs. 11-12): energies, bounds and the
 safety layer's events. TCP (Fig. 13): o_t_ee's position. A run without a plan or tanks gets the
-figures it can have, and notes saying what is missing and why.
+figures it can have, and notes saying what is missing and why. Pre-impact
+(analysis.pre_impact_figure): each point of interest's speed and reflected mass against the
+limits of the body regions the task's phases name, when the task is given and names some.
 """
 
 from __future__ import annotations
@@ -24,12 +26,14 @@ import numpy as np
 
 from tankguard.analysis import run_figures
 from tankguard.analysis.guard_verdict import guard_trace, summarise_guard
+from tankguard.analysis.pre_impact_figure import pre_impact_figure, task_names_regions
 from tankguard.analysis.run_data import RunData, read_run
 from tankguard.analysis.run_figures import Array, Series
 from tankguard.analysis.task_verdict import judge_task
 from tankguard.control.energy_budget import plan_content_hash
 from tankguard.control.plan import Plan, PlanMismatchError
 from tankguard.control.reaction import GuardMode
+from tankguard.control.task_schema import Task
 from tankguard.protocol.json_record import JsonObject
 from tankguard.protocol.messages import SafetyEventKind
 
@@ -112,7 +116,21 @@ def _tank_series(run: RunData) -> list[Series]:
     return series
 
 
-def _figures(run: RunData, plan: Plan | None, out: Path, notes: list[str]) -> list[Path]:
+def _pre_impact(
+    run: RunData, t: Array, plan: Plan | None, task: Task | None, out: Path, notes: list[str]
+) -> list[Path]:
+    if task is None or not task_names_regions(task):
+        notes.append("pre-impact: no task naming body regions, so no limits to draw (--task)")
+        return []
+    if plan is not None and plan.task_hash != task.content_hash:
+        notes.append("pre-impact: the run's plan is of another task than the one given (--task)")
+        return []
+    return [run_figures.save(pre_impact_figure(run, task, t), out / "pre_impact.png")]
+
+
+def _figures(
+    run: RunData, plan: Plan | None, task: Task | None, out: Path, notes: list[str]
+) -> list[Path]:
     t = _task_time(run)
     events = run.events
     paths = []
@@ -144,7 +162,7 @@ def _figures(run: RunData, plan: Plan | None, out: Path, notes: list[str]) -> li
     tcp = run.states["o_t_ee"][:, 12:15].astype(np.float64)  # column-major: the translation
     figure = run_figures.xyz_figure("End-effector position (Fig. 13)", t, tcp, events)
     paths.append(run_figures.save(figure, out / "tcp.png"))
-    return paths
+    return paths + _pre_impact(run, t, plan, task, out, notes)
 
 
 def _table(title: str, figures: JsonObject) -> str:
@@ -200,11 +218,13 @@ def write_run_page(
     *,
     plan: Plan | None = None,
     candidates: Sequence[Plan] = (),
+    task: Task | None = None,
 ) -> RunPage:
     """Read the run at path once and write its figures and index.html into out.
 
     plan: the plan the run played (PlanMismatchError if the run names another); candidates:
-    plans to look in for the one a guarded run names (a run that names none uses none of them).
+    plans to look in for the one a guarded run names (a run that names none uses none of them);
+    task: the run's task, for the pre-impact figure.
     """
     run = read_run(path)
     out.mkdir(parents=True, exist_ok=True)
@@ -217,6 +237,6 @@ def write_run_page(
         report.notes.append("task: no sim world truth in the run, so no task verdict")
     if run.has_guard:
         tables.append(_table("Safety layer", summarise_guard(guard_trace(run)).to_json()))
-    report.figures = _figures(run, plan, out, report.notes)
+    report.figures = _figures(run, plan, task, out, report.notes)
     report.index.write_text(_page(run, report, tables), encoding="utf-8")
     return report

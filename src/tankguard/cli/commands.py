@@ -15,6 +15,7 @@ from tankguard.cli.output import print_figures
 
 if TYPE_CHECKING:
     from tankguard.control.plan import Plan
+    from tankguard.control.task_schema import Task
     from tankguard.protocol.json_record import JsonRecord
 
 __all__ = ["add_parsers"]
@@ -39,16 +40,20 @@ def _info(args: argparse.Namespace) -> int:
     return 0
 
 
-def _cached_plans(args: argparse.Namespace) -> list[Plan]:
-    """The task's cached plan, if there is one: where a guarded run's plan is looked for."""
-    from tankguard.control.plan import load_plan
-    from tankguard.control.plan_cache import cached_plan_path
+def _task_of(args: argparse.Namespace) -> Task:
+    """--task's task, or the shipped one (reachability left to the planner)."""
     from tankguard.control.task_loader import default_task, load_task
 
     if args.task is None:
-        task = default_task(check_reachable=False)
-    else:
-        task = load_task(args.task, check_reachable=False)
+        return default_task(check_reachable=False)
+    return load_task(args.task, check_reachable=False)
+
+
+def _cached_plans(task: Task) -> list[Plan]:
+    """The task's cached plan, if there is one: where a guarded run's plan is looked for."""
+    from tankguard.control.plan import load_plan
+    from tankguard.control.plan_cache import cached_plan_path
+
     cached = cached_plan_path(task)
     return [load_plan(cached)] if cached.is_file() else []
 
@@ -57,9 +62,10 @@ def _report(args: argparse.Namespace) -> int:
     from tankguard.analysis.run_page import write_run_page
     from tankguard.control.plan import load_plan
 
+    task = _task_of(args)
     plan = None if args.plan is None else load_plan(args.plan)
-    candidates = [] if plan is not None else _cached_plans(args)
-    report = write_run_page(args.file, args.output, plan=plan, candidates=candidates)
+    candidates = [] if plan is not None else _cached_plans(task)
+    report = write_run_page(args.file, args.output, plan=plan, candidates=candidates, task=task)
     for note in report.notes:
         print(f"report: {note}")
     print(f"report: wrote {report.index} ({len(report.figures)} figures)")
@@ -102,7 +108,12 @@ def _plan(args: argparse.Namespace) -> int:
 
     task = default_task() if args.task is None else load_task(args.task)
     outcome = planner.plan_task(task, output=args.output, force=args.force)
-    print_figures(planner.plan_figures(outcome), args.json)
+    figures = planner.plan_figures(outcome)
+    if args.json:
+        print_figures({**figures, "pre_impact": planner.pre_impact_figures(outcome.plan)}, True)
+    else:
+        print_figures(figures)
+        print("\n".join(planner.pre_impact_lines(outcome.plan)))
     return 0
 
 
@@ -181,11 +192,17 @@ def add_parsers(sub: argparse._SubParsersAction[_Parser]) -> None:
     p.add_argument("file", type=Path)
     p.set_defaults(run=_info)
 
-    p = sub.add_parser("report", help="a run's figures (thesis Figs. 9-13) and an HTML page")
+    p = sub.add_parser(
+        "report", help="a run's figures (thesis Figs. 9-13, pre-impact) and an HTML page"
+    )
     p.add_argument("file", type=Path, help="a recording (MCAP)")
     p.add_argument("--output", "-o", type=Path, required=True, help="the report's directory")
     p.add_argument("--plan", type=Path, help="the plan the run played (default: the cached one)")
-    p.add_argument("--task", type=Path, help="task file whose cached plan to use")
+    p.add_argument(
+        "--task",
+        type=Path,
+        help="the run's task file: its cached plan, its phases' body regions (default: shipped)",
+    )
     p.set_defaults(run=_report)
 
     p = sub.add_parser("demo", help="the peg-in-hole task end to end, then what was recorded")

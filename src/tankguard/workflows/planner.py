@@ -15,6 +15,7 @@ from tankguard.control.plan import Plan, load_plan, save_plan
 from tankguard.control.plan_cache import cached_plan_path
 from tankguard.control.planning.optimiser import Progress, optimise
 from tankguard.control.planning.peg_in_hole import problem_from_task
+from tankguard.control.pre_impact import PoiMargin
 from tankguard.control.task_schema import Task
 from tankguard.protocol.json_record import JsonObject
 
@@ -22,6 +23,8 @@ __all__ = [
     "PlanOutcome",
     "plan_figures",
     "plan_task",
+    "pre_impact_figures",
+    "pre_impact_lines",
     "print_progress",
 ]
 
@@ -86,3 +89,41 @@ def plan_figures(outcome: PlanOutcome) -> JsonObject:
         "peak_torque_rate": round(facts.peak_torque_rate, 1),
         "energy_tb_j": [round(float(e), 4) for e in outcome.plan.energy[-1]],
     }
+
+
+def pre_impact_figures(plan: Plan) -> list[JsonObject]:
+    """Each point of interest's least margin per phase that names body regions, as JSON."""
+    return [_margin_figures(margin) for margin in plan.solved.pre_impact]
+
+
+def _margin_figures(margin: PoiMargin) -> JsonObject:
+    return {
+        "phase": margin.phase,
+        "poi": margin.poi,
+        "region": margin.region,
+        "speed": round(margin.speed, 4),
+        "speed_limit": round(margin.speed_limit, 4),
+        "reflected_mass": round(margin.reflected_mass, 3),
+        "energy_j": round(margin.energy_j, 5),
+        "energy_limit_j": round(margin.energy_limit_j, 5),
+        "t_s": round(margin.t_s, 2),
+    }
+
+
+def pre_impact_lines(plan: Plan) -> list[str]:
+    """The margins as an aligned table, one line a point of interest and phase."""
+    margins = plan.solved.pre_impact
+    if not margins:
+        return ["  pre-impact: no phase names a body region"]
+    lines = [
+        "  pre-impact (ISO/TS 15066 transient limits; speed, reflected mass at the POI's "
+        "closest approach to its limit):",
+        f"  {'phase':<10} {'poi':<11} {'region':<10} {'m/s':>6} {'limit':>6} {'kg':>6} "
+        f"{'of E_max':>8}",
+    ]
+    lines += [
+        f"  {m.phase:<10} {m.poi:<11} {m.region:<10} {m.speed:6.3f} {m.speed_limit:6.3f} "
+        f"{m.reflected_mass:6.2f} {m.ratio:8.1%}"
+        for m in margins
+    ]
+    return lines
