@@ -36,6 +36,7 @@ bench: $(STAMP)
 	$(BIN)/tankguard bench loop --json
 	$(BIN)/tankguard bench recorder --json
 	$(BIN)/tankguard bench plan --json
+	$(BIN)/tankguard bench pre-impact --json
 	$(BIN)/tankguard bench start --json
 	$(BIN)/tankguard bench fci-wire --json
 

@@ -58,7 +58,7 @@ def pre_impact_figure(run: RunData, task: Task, t: Array) -> Figure:
     figure, axes = plt.subplots(len(names), 2, sharex=True, figsize=(11.0, 11.0), dpi=DPI)
     for i, name in enumerate(names):
         present = motion.present[:, i]
-        moving = present & (motion.speed[:, i] >= _MOVING)
+        moving = np.logical_and(present, motion.speed[:, i] >= _MOVING)
         limit = np.array(
             [
                 min((speed_limit(r, m) for r in regions[p]), default=np.nan)

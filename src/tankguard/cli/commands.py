@@ -164,6 +164,7 @@ def _bench(args: argparse.Namespace) -> int:
         tick_cost,
     )
     from tankguard.bench import plan as plan_bench
+    from tankguard.bench import pre_impact as pre_impact_bench
     from tankguard.bench import report as report_bench
 
     benches: dict[str, Callable[[], JsonRecord]] = {
@@ -171,6 +172,7 @@ def _bench(args: argparse.Namespace) -> int:
         "recorder": recorder.run,
         "controller": controller.run,
         "plan": lambda: plan_bench.run(with_runs=not args.solve_only),
+        "pre-impact": pre_impact_bench.run,
         "report": report_bench.run,
         "start": service_start.run,
         "kill": controller_kill.run,
@@ -258,6 +260,7 @@ def add_parsers(sub: argparse._SubParsersAction[_Parser]) -> None:
             "recorder",
             "controller",
             "plan",
+            "pre-impact",
             "report",
             "start",
             "kill",

@@ -75,6 +75,7 @@ __all__ = [
     "objective_function",
     "optimise",
     "trajectory_costs",
+    "trajectory_margins",
 ]
 
 COST_TERMS: Final = ("pose_error", "smoothness", "metabolic", "stiffness", "torque_rate")
@@ -196,7 +197,9 @@ def _compiled(function: ca.Function, compiler: str | None) -> tuple[ca.Function,
             "flags": ["-O1"],
             "verbose": False,
             "directory": f"{_jit_directory()}/",
-            "cleanup": True,
+            # The directory goes at exit; CasADi's own clean-up of a function still alive then
+            # would find its files gone and warn on stderr.
+            "cleanup": False,
         },
     }
     inputs = function.sx_in()
@@ -463,20 +466,21 @@ def optimise(
 
 
 def _margins(problem: PlanningProblem, rollout: _Rollout, z: Vector) -> tuple[PoiMargin, ...]:
-    """The trajectory's pre-impact margins, from pinocchio (not the optimiser's own model)."""
+    """The rollout's pre-impact margins at z."""
     if problem.pre_impact is None or not problem.pre_impact.constrained:
         return ()
     nq = problem.bare.nq
     states = np.array(ca.evalf(rollout.trajectory(ca.DM(z))[2]))
+    return trajectory_margins(problem, states[:nq].T, states[nq:].T)
+
+
+def trajectory_margins(problem: PlanningProblem, q: Vector, dq: Vector) -> tuple[PoiMargin, ...]:
+    """A trajectory's pre-impact margins against the problem's phases' regions, q and dq (n+1,
+    nq) on its grid: from pinocchio, not the optimiser's own model (none without pre_impact)."""
+    if problem.pre_impact is None:
+        return ()
     loaded = problem.loaded if problem.loaded is not None else problem.bare
-    motion = poi_motion(
-        problem.bare,
-        loaded,
-        problem.pre_impact.pois,
-        states[:nq].T,
-        states[nq:].T,
-        problem.payload,
-    )
+    motion = poi_motion(problem.bare, loaded, problem.pre_impact.pois, q, dq, problem.payload)
     return pre_impact_margins(motion, problem.phase_regions(), problem.dt)
 
 
