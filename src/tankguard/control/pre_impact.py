@@ -163,15 +163,13 @@ def pre_impact_margins(
             moving = motion.present[rows, i] & np.isfinite(mass)
             if not moving.any():
                 continue
-            best: tuple[float, int, RegionModel] | None = None
+            closest: list[tuple[float, int, RegionModel]] = []
             for region in phase.regions:
                 mu = region.mass * mass / (region.mass + mass)
                 ratio = np.where(moving, 0.5 * mu * speed**2, -np.inf) / energy_limit(region)
                 k = int(np.argmax(ratio))
-                if best is None or ratio[k] > best[0]:
-                    best = (float(ratio[k]), k, region)
-            assert best is not None
-            _, k, region = best
+                closest.append((float(ratio[k]), k, region))
+            _, k, region = max(closest, key=lambda c: c[0])
             m_r = float(mass[k])
             margins.append(
                 PoiMargin(

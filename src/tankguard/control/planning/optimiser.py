@@ -20,8 +20,9 @@ that names body regions, every point of interest's transferable energy 1/2 mu |v
 within each region's F^2 / (2K) at every step (control.pre_impact), as the sum of the squared
 relative excesses, at most _PRE_IMPACT_TOLERANCE^2: one constraint row (each row costs the
 solver a reverse sweep of the rollout), exactly zero with a zero gradient wherever the limits
-hold, so a task within them plans as it would without them. A plan that still breaks a limit
-is refused (control.pre_impact.PreImpactError) naming the point, the phase and the speed it
+hold, so it pulls on a plan only where one would break them (IPOPT's path still moves a little
+with the extra row: the shipped task's cost by 0.004 %). A plan that still breaks a limit is
+refused (control.pre_impact.PreImpactError) naming the point, the phase and the speed it
 would need. Bounds on the coefficients bound k(t) for all t (bspline). IPOPT with a
 limited-memory Hessian; the exact gradient by reverse-mode AD.
 """
