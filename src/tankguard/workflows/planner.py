@@ -88,7 +88,19 @@ def plan_figures(outcome: PlanOutcome) -> JsonObject:
         "peak_stiffness": {k: round(v, 1) for k, v in facts.peak_stiffness.items()},
         "peak_torque_rate": round(facts.peak_torque_rate, 1),
         "energy_tb_j": [round(float(e), 4) for e in outcome.plan.energy[-1]],
+        "pre_impact_closest": _closest(outcome.plan.solved.pre_impact),
     }
+
+
+def _closest(margins: tuple[PoiMargin, ...]) -> str:
+    """The margin closest to its limit, in a line."""
+    if not margins:
+        return "no phase names a body region"
+    m = max(margins, key=lambda m: m.ratio)
+    return (
+        f"{m.phase}: the {m.poi} against a {m.region}, {m.speed:.3f} of {m.speed_limit:.3f} m/s "
+        f"({m.ratio:.1%} of its energy limit)"
+    )
 
 
 def pre_impact_figures(plan: Plan) -> list[JsonObject]:
@@ -114,7 +126,7 @@ def pre_impact_lines(plan: Plan) -> list[str]:
     """The margins as an aligned table, one line a point of interest and phase."""
     margins = plan.solved.pre_impact
     if not margins:
-        return ["  pre-impact: no phase names a body region"]
+        return []
     lines = [
         "  pre-impact (ISO/TS 15066 transient limits; speed, reflected mass at the POI's "
         "closest approach to its limit):",
