@@ -8,7 +8,6 @@ import contextlib
 import json
 from collections import Counter
 
-from rich.console import Console
 from rich.table import Table
 
 from tankguard.analysis.battery.comparison import load_battery_runs, report_battery, sweep_dir
@@ -18,6 +17,7 @@ from tankguard.analysis.battery.miss_analysis import LATE_MS, MissAnalysis, miss
 from tankguard.analysis.battery.miss_figure import write_miss_figure
 from tankguard.analysis.battery.results import BatteryReport
 from tankguard.analysis.battery.statistics import percent_with_interval
+from tankguard.cli.output import print_table
 from tankguard.workflows.battery import KeepRecordings, run_battery
 from tankguard.workflows.run_pool import dask_pool
 
@@ -34,12 +34,7 @@ def print_battery(report: BatteryReport, as_json: bool) -> None:
         print(json.dumps(report.to_json(), indent=1))
         return
     result = report.comparison
-    view = Table(
-        title=f"detectors on battery {result.battery}",
-        caption="rates with their 95 % Wilson interval in brackets; false alarms: the judged "
-        "nominal runs' alarm episodes, and per hour of them; peak: the body's force (its "
-        "spring's K x), before the probe",
-    )
+    view = Table()
     columns = ("detector", "detected", "median ms", "p90 ms", "max ms", "false pos.")
     for column in (*columns, "false alarms", "median peak N"):
         view.add_column(column)
@@ -56,7 +51,13 @@ def print_battery(report: BatteryReport, as_json: bool) -> None:
             f"{row.false_alarms}, {_number(row.false_alarms_per_hour)}/h",
             _number(row.median_peak_force_n),
         )
-    Console().print(view)
+    print_table(
+        view,
+        title=f"detectors on battery {result.battery}",
+        note="rates with their 95 % Wilson interval in brackets; false alarms: the judged "
+        "nominal runs' alarm episodes, and per hour of them; peak: the body's force (its "
+        "spring's K x), before the probe",
+    )
     for refusal in result.refused_scenarios:
         print(f"refused: {refusal.name}: {refusal.reason}")
     for failure in result.failed_runs:
@@ -97,12 +98,7 @@ def sweep(args: argparse.Namespace) -> int:
 
 
 def _print_misses(analysis: MissAnalysis) -> None:
-    view = Table(
-        title=f"{analysis.detector}: misses and late detections (> {LATE_MS:.0f} ms) on battery "
-        f"{analysis.battery}",
-        caption="energy: to the body over the detection window; speed: the TCP's before the "
-        "contact; excess: the nearest tank past its bounds (negative: inside); force: K x",
-    )
+    view = Table()
     columns = ("collision", "region", "phase", "part", "tanks ms", "energy mJ", "speed mm/s")
     for column in (*columns, "excess mJ", "contact ms", "force N", "causes"):
         view.add_column(column)
@@ -124,7 +120,13 @@ def _print_misses(analysis: MissAnalysis) -> None:
             f"{row.peak_force_n:.1f}",
             ", ".join(row.causes) or "the bound",
         )
-    Console().print(view)
+    print_table(
+        view,
+        title=f"{analysis.detector}: misses and late detections (> {LATE_MS:.0f} ms) on battery "
+        f"{analysis.battery}",
+        note="energy: to the body over the detection window; speed: the TCP's before the "
+        "contact; excess: the nearest tank past its bounds (negative: inside); force: K x",
+    )
     print(
         f"{analysis.collisions} collisions touched: {analysis.in_time} detected within "
         f"{LATE_MS:.0f} ms, {analysis.late} late, {analysis.missed} missed; "
@@ -134,11 +136,7 @@ def _print_misses(analysis: MissAnalysis) -> None:
 
 
 def _print_harder(harder: tuple[HarderRun, ...], guarded: int) -> None:
-    view = Table(
-        title="guarded runs that pressed harder than their blind run",
-        caption="force: the body's peak (K x) before the probe; ms: after the contact's onset; "
-        "when: the reaction's mode at the guarded peak",
-    )
+    view = Table()
     columns = ("collision", "part", "blind N", "guarded N", "peak ms", "detected ms")
     for column in (*columns, "compliant ms", "when"):
         view.add_column(column)
@@ -153,7 +151,12 @@ def _print_harder(harder: tuple[HarderRun, ...], guarded: int) -> None:
             _number(row.compliant_ms),
             row.when,
         )
-    Console().print(view)
+    print_table(
+        view,
+        title="guarded runs that pressed harder than their blind run",
+        note="force: the body's peak (K x) before the probe; ms: after the contact's onset; "
+        "when: the reaction's mode at the guarded peak",
+    )
     counts = Counter(row.when for row in harder)
     print(
         f"{len(harder)} of {guarded} guarded runs with contact pressed harder than blind: "

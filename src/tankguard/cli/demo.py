@@ -14,13 +14,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from rich.console import Console
 from rich.table import Table
 
 from tankguard.analysis.battery.results import CollisionRow, GuardedOutcome
 from tankguard.analysis.recording_summary import summarize
 from tankguard.analysis.run_page import write_run_page
-from tankguard.cli.output import print_figures
+from tankguard.cli.output import print_figures, print_table
 from tankguard.control.robot_model import RobotModel
 from tankguard.control.task_loader import default_task
 from tankguard.workflows import planner, task_run
@@ -35,13 +34,7 @@ def _step(text: str) -> None:
 
 
 def _detector_table(blind: CollisionRow, guarded: GuardedOutcome) -> None:
-    view = Table(
-        title=f"detectors on the {blind.name} collision (blind run: nothing reacts)",
-        caption=f"peak force on the {blind.region} (its spring, K x): "
-        f"{blind.peak_force_n:.1f} N blind, {guarded.peak_force_n:.1f} N guarded "
-        f"(ISO/TS 15066 limit {blind.force_limit_n:.0f} N); on the contact "
-        f"{blind.contact_force_n:.1f} and {guarded.contact_force_n:.1f} N",
-    )
+    view = Table()
     view.add_column("detector")
     view.add_column("alarm after contact", justify="right")
     for name, latency in blind.latency_ms.items():
@@ -50,7 +43,14 @@ def _detector_table(blind: CollisionRow, guarded: GuardedOutcome) -> None:
         else:
             alarm = "before contact (false alarm)" if blind.early_alarm[name] else "missed"
         view.add_row(name, alarm)
-    Console().print(view)
+    print_table(
+        view,
+        title=f"detectors on the {blind.name} collision (blind run: nothing reacts)",
+        note=f"peak force on the {blind.region} (its spring, K x): "
+        f"{blind.peak_force_n:.1f} N blind, {guarded.peak_force_n:.1f} N guarded "
+        f"(ISO/TS 15066 limit {blind.force_limit_n:.0f} N); on the contact "
+        f"{blind.contact_force_n:.1f} and {guarded.contact_force_n:.1f} N",
+    )
 
 
 def run_demo(output: Path) -> int:
