@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tankguard.analysis.run_figures import decimate
+from tankguard.analysis.run_figures import Series, decimate
 from tankguard.cli.parser import main as tankguard_main
 from tests.support.runs import record_baseline_run
 
@@ -107,3 +107,14 @@ def test_decimation_keeps_every_peak() -> None:
     assert yd[:, 3].max() == 9.0
     assert td[np.argmax(yd[:, 3]), 3] == t[12_345]
     assert np.all(np.diff(td, axis=0) >= 0)
+
+
+def test_a_reference_is_drawn_over_the_runs_span_only() -> None:
+    # a 6.5 s run against a 30 s plan: the plan's q* stops where the run stopped
+    t = np.arange(0.0, 30.0 + 1e-9, 0.01)
+    planned = Series("q*", t, np.tile(t[:, None], (1, 7)), "black")
+    shown = planned.until(6.5)
+    assert shown.t[-1] == pytest.approx(6.5)
+    assert shown.values.shape == (len(shown.t), 7)
+    np.testing.assert_array_equal(shown.values[:, 0], shown.t)
+    assert (shown.label, shown.color) == ("q*", "black")

@@ -9,7 +9,7 @@ collision) is smoothed away. Vertical event lines: collision detected (red), dra
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Final
 
@@ -84,6 +84,11 @@ class Series:
     color: str
     style: str = "-"
     width: float = 1.0
+
+    def until(self, t_end: float) -> Series:
+        """The series up to t_end [s]: a reference drawn over a run's own span, not past it."""
+        shown = self.t <= t_end
+        return replace(self, t=self.t[shown], values=self.values[shown])
 
 
 def event_lines(axes: Axes, events: Sequence[SafetyEvent], *, label: bool) -> None:

@@ -145,7 +145,9 @@ def _figures(
     paths.append(run_figures.save(figure, out / "torques.png"))
     joints = [Series("q measured", t, run.states["q"].astype(np.float64), "tab:blue")]
     if plan is not None:
-        joints.append(Series("q* planned", plan.t_s, plan.q, "black", "--"))
+        # over the run's own span: a run stopped at 6.5 s is not drawn over the plan's 30 s
+        planned = Series("q* planned", plan.t_s, plan.q, "black", "--")
+        joints.append(planned.until((t[-1] if len(t) else 0.0) + plan.dt_s))
     else:
         notes.append("joints: no plan, so no reference q* beside the measured q")
     figure = run_figures.joint_figure("Joint angles q* and q (Fig. 10)", "rad", joints, events)
