@@ -236,6 +236,24 @@ def _recorder(args: argparse.Namespace) -> int:
     return recorder.main(config)
 
 
+def _view(args: argparse.Namespace) -> int:
+    from tankguard.protocol.transport import Role
+    from tankguard.services import live_view
+
+    values = _settings(
+        live_view.ViewConfig,
+        args,
+        "view",
+        {"robot_name": args.robot_name, "port": args.port, "rate_hz": args.rate},
+        nested=set(),
+    )
+    config = construct(
+        live_view.ViewConfig,
+        values | {"transport": _transport(args, Role.CLIENT, ServiceRole.MONITOR, None)},
+    )
+    return live_view.main(config)
+
+
 def _fci_server(args: argparse.Namespace) -> int:
     from tankguard.services.fci_wire import server
     from tankguard.sim_robot.config import SimConfig
@@ -306,6 +324,7 @@ def _up(args: argparse.Namespace) -> int:
         stats_file=args.stats,
         secure=args.secure,
         serve_fci=args.serve_fci,
+        view_port=args.view,
     )
     return launcher.main(config)
 
@@ -343,6 +362,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--output", "-o", type=Path)
     p.add_argument("--overwrite", action="store_true", help="replace an existing file")
     p.set_defaults(run=_recorder)
+
+    p = sub.add_parser("view", help="Foxglove's live view of tankguard/** (WebSocket, loopback)")
+    _add_common(p)
+    p.add_argument("--port", type=int, help="the WebSocket's port (default 8765; 0: a free one)")
+    p.add_argument("--rate", type=float, help="the most messages a second a topic is shown at")
+    p.set_defaults(run=_view)
 
     p = sub.add_parser("replay", help="publish a recording back onto zenoh with its timing")
     p.add_argument("file", type=Path, help="a recording (MCAP)")
@@ -399,6 +424,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--endpoint", help="the hub's endpoint")
     p.add_argument(
         "--secure", type=Path, metavar="DIR", help="every service in the secure profile (mTLS)"
+    )
+    p.add_argument(
+        "--view",
+        type=int,
+        nargs="?",
+        const=8765,
+        metavar="PORT",
+        help="also Foxglove's live view (tankguard view) on this port (default 8765)",
     )
     p.add_argument(
         "--serve-fci",

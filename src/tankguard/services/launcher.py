@@ -71,6 +71,7 @@ class StackConfig:
     serve_fci: instead of the robot-server and the controller, `tankguard fci-server` at
     robot_ip (default 127.0.0.1) as the hub, its whole record to the recorder: the emulated
     robot on libfranka's wire for a user's own libfranka program, recorded.
+    view_port: also `tankguard view`, Foxglove's live view, on this loopback port (None: none).
     """
 
     robot: str | None = None
@@ -86,6 +87,7 @@ class StackConfig:
     pin: bool = True
     secure: Path | None = None
     serve_fci: bool = False
+    view_port: int | None = None
 
     def __post_init__(self) -> None:
         if self.serve_fci and (self.secure is not None or self.robot not in (None, "fci")):
@@ -95,6 +97,9 @@ class StackConfig:
             )
 
 
+_OFF_LOOP: Final = frozenset({"recorder", "view"})
+
+
 def tankguard_command(*args: str) -> list[str]:
     """The command line that runs `tankguard ARGS...` with this interpreter."""
     return [sys.executable, "-m", "tankguard.cli", *args]
@@ -102,12 +107,27 @@ def tankguard_command(*args: str) -> list[str]:
 
 def stack_services(config: StackConfig) -> tuple[ServiceSpec, ...]:
     """The three services, the robot-server (the zenoh hub) first; with serve_fci, fci-server
-    (the hub) and the recorder."""
+    (the hub) and the recorder; then the live view, if asked for."""
+    services = _loop_services(config)
+    if config.view_port is None:
+        return services
+    client = (*_common(config), "--connect", config.endpoint)
+    view = ServiceSpec("view", ("view", *client, "--port", str(config.view_port)))
+    return (*services, view)
+
+
+def _common(config: StackConfig) -> tuple[str, ...]:
+    """The flags every service of the stack gets."""
     common: tuple[str, ...] = ("--robot-name", config.robot_name)
     if config.config_file is not None:
         common = (*common, "--config", str(config.config_file))
     if config.secure is not None:
         common = (*common, "--secure", str(config.secure))
+    return common
+
+
+def _loop_services(config: StackConfig) -> tuple[ServiceSpec, ...]:
+    common = _common(config)
     record = ["--output", str(config.output), *(["--overwrite"] if config.overwrite else [])]
     client = (*common, "--connect", config.endpoint)
     if config.serve_fci:
@@ -141,12 +161,13 @@ def stack_services(config: StackConfig) -> tuple[ServiceSpec, ...]:
 
 
 def cpu_plan(names: list[str], available: set[int]) -> dict[str, set[int]]:
-    """CPUs per service: the loop's two ends share the first CPU, the recorder has the rest."""
+    """CPUs per service: the loop's two ends share the first CPU, the recorder and the live
+    view (neither of them on the loop) have the rest."""
     cpus = sorted(available)
     if len(cpus) < 2:
         return {}
     loop, rest = {cpus[0]}, set(cpus[1:])
-    return {name: rest if name == "recorder" else loop for name in names}
+    return {name: rest if name in _OFF_LOOP else loop for name in names}
 
 
 class _Stack:
@@ -188,7 +209,7 @@ class _Stack:
 
     def stop_all(self) -> None:
         """SIGTERM in start order (the recorder after the robot and controller), then wait."""
-        order = [_FCI_SERVER, "robot-server", "controller", "recorder"]
+        order = [_FCI_SERVER, "robot-server", "controller", "recorder", "view"]
         for name in sorted(self.processes, key=order.index):
             process = self.processes[name]
             if process.poll() is None:

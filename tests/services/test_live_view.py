@@ -1,0 +1,148 @@
+"""`tankguard view` on a running stack, read by a real WebSocket client speaking Foxglove's
+protocol (the websockets package): the channels with their schemas, the messages decoded, the
+thinning to the stated rate, the URDF and its meshes served as assets."""
+
+from __future__ import annotations
+
+import asyncio
+import itertools
+import json
+import re
+import socket
+import struct
+import subprocess
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import pytest
+import websockets
+
+from tankguard.protocol.codec import decode, schema_text, typename_of
+from tankguard.protocol.description import panda_urdf_path
+from tankguard.protocol.messages import RobotState
+from tankguard.services.live_view import resolve_asset, transforms_topic, urdf_uri
+from tests.support.stack import stop, tankguard_command
+
+_SUBPROTOCOL = "foxglove.sdk.v1"
+_WINDOW_S = 2.0  # how long the client listens once subscribed
+_RATE_HZ = 50.0
+_STATE_TOPIC = "tankguard/panda/state"
+_MESH = "robots/panda_description/meshes/collision/link0.stl"
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+@dataclass
+class Seen:
+    """What the client saw: the channels by id, the messages by channel, the assets by id."""
+
+    server: dict[str, Any] = field(default_factory=dict)
+    channels: dict[int, dict[str, Any]] = field(default_factory=dict)
+    messages: dict[int, list[bytes]] = field(default_factory=dict)
+    assets: dict[int, tuple[int, bytes]] = field(default_factory=dict)
+
+
+async def _watch(port: int, expected_topics: set[str], assets: list[str]) -> Seen:
+    seen = Seen()
+    deadline = time.monotonic() + 90.0  # the stack's start: MuJoCo, pinocchio, the plan's model
+    while True:
+        try:
+            ws = await websockets.connect(f"ws://127.0.0.1:{port}", subprotocols=[_SUBPROTOCOL])
+            break
+        except OSError:
+            assert time.monotonic() < deadline, "the view never listened"
+            await asyncio.sleep(0.1)
+    async with ws:
+        assert ws.subprotocol == _SUBPROTOCOL
+        listening_until: float | None = None
+        while listening_until is None or time.monotonic() < listening_until:
+            assert time.monotonic() < deadline, f"advertised only {seen.channels}"
+            try:
+                frame = await asyncio.wait_for(ws.recv(), 1.0)
+            except TimeoutError:
+                continue
+            if isinstance(frame, str):
+                message = json.loads(frame)
+                if message["op"] == "serverInfo":
+                    seen.server = message
+                elif message["op"] == "advertise":
+                    new = [c for c in message["channels"] if c["id"] not in seen.channels]
+                    seen.channels.update({c["id"]: c for c in new})
+                    subscriptions = [{"id": c["id"], "channelId": c["id"]} for c in new]
+                    await ws.send(json.dumps({"op": "subscribe", "subscriptions": subscriptions}))
+                topics = {c["topic"] for c in seen.channels.values()}
+                if listening_until is None and expected_topics <= topics:
+                    listening_until = time.monotonic() + _WINDOW_S
+                    for i, uri in enumerate(assets):
+                        request = {"op": "fetchAsset", "uri": uri, "requestId": i}
+                        await ws.send(json.dumps(request))
+            elif frame[0] == 0x01:  # message data: subscription id, log time, payload
+                (subscription,) = struct.unpack_from("<I", frame, 1)
+                seen.messages.setdefault(subscription, []).append(bytes(frame[13:]))
+            elif frame[0] == 0x04:  # fetch asset response: id, status, error, data
+                request, status, error_length = struct.unpack_from("<IBI", frame, 1)
+                seen.assets[request] = (status, bytes(frame[10 + error_length :]))
+    return seen
+
+
+@pytest.mark.slow
+def test_a_foxglove_client_sees_the_running_stack_live(tmp_path: Path) -> None:
+    port = _free_port()
+    command = tankguard_command(
+        "up", "--ticks", "60000", "--view", str(port), "-o", str(tmp_path / "run.mcap")
+    )
+    up = subprocess.Popen(command, stderr=subprocess.PIPE, text=True)
+    expected = {_STATE_TOPIC, "tankguard/panda/command", transforms_topic("panda")}
+    mesh = f"package://example-robot-data/{_MESH}"
+    outside = "package://example-robot-data/../../../../../etc/hostname"
+    try:
+        seen = asyncio.run(_watch(port, expected, [urdf_uri(), mesh, outside]))
+    finally:
+        stop(up)
+    _, stderr = up.communicate()
+
+    by_topic = {c["topic"]: c for c in seen.channels.values()}
+    state = by_topic[_STATE_TOPIC]
+    assert (state["encoding"], state["schemaEncoding"]) == ("cdr", "ros2msg")
+    assert state["schemaName"] == typename_of(RobotState)
+    assert state["schema"] == schema_text(typename_of(RobotState))
+    transforms = by_topic[transforms_topic("panda")]
+    assert (transforms["schemaName"], transforms["encoding"]) == (
+        "foxglove.FrameTransforms",
+        "protobuf",
+    )
+    # the states arrive as CDR that decodes, in order, thinned: far fewer than the robot's ticks
+    states = [decode(payload, RobotState) for payload in seen.messages[state["id"]]]
+    assert len(states) >= 5
+    seqs = [s.seq for s in states]
+    assert seqs == sorted(seqs)
+    assert min(b - a for a, b in itertools.pairwise(seqs)) > 1
+    # at most rate_hz a second (a second's worth of slack for the client's own timing)
+    assert len(states) <= _RATE_HZ * (_WINDOW_S + 1.0)
+    # every link's transform, the TCP's too, in each message of the transforms
+    links = seen.messages[transforms["id"]]
+    assert links
+    assert all(b"panda_link7" in m and b"panda_hand_tcp" in m for m in links)
+    # the URDF and a mesh it names are served; a path out of the package is not
+    assert seen.assets[0] == (0, panda_urdf_path().read_bytes())
+    assert seen.assets[1][0] == 0
+    assert len(seen.assets[1][1]) > 1000
+    assert seen.assets[2][0] == 1
+    # the view tells what it thinned: the states shown of those received
+    shown = re.search(r"view: shown .*tankguard/panda/state: (\d+) of (\d+)", stderr)
+    assert shown is not None, stderr
+    assert int(shown[1]) < int(shown[2])
+
+
+def test_an_asset_out_of_the_robots_description_is_refused() -> None:
+    assert resolve_asset(urdf_uri()) == panda_urdf_path().read_bytes()
+    assert resolve_asset("package://example-robot-data/robots/none.urdf") is None
+    assert resolve_asset("package://other/robots/panda_description/urdf/panda.urdf") is None
+    assert resolve_asset("package://example-robot-data/../../../etc/passwd") is None
+    assert resolve_asset("file:///etc/passwd") is None
