@@ -16,13 +16,21 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 import websockets
+from foxglove.messages import LogLevel
 
 from tankguard.protocol.codec import decode, schema_text, typename_of
 from tankguard.protocol.description import panda_urdf_path
-from tankguard.protocol.messages import RobotState
-from tankguard.services.live_view import resolve_asset, transforms_topic, urdf_uri
+from tankguard.protocol.messages import RobotState, SafetyEvent, SafetyEventKind
+from tankguard.services.live_view import (
+    events_log_topic,
+    resolve_asset,
+    safety_log,
+    transforms_topic,
+    urdf_uri,
+)
 from tests.support.stack import stop, tankguard_command
 
 _SUBPROTOCOL = "foxglove.sdk.v1"
@@ -98,7 +106,12 @@ def test_a_foxglove_client_sees_the_running_stack_live(tmp_path: Path) -> None:
         "up", "--ticks", "60000", "--view", str(port), "-o", str(tmp_path / "run.mcap")
     )
     up = subprocess.Popen(command, stderr=subprocess.PIPE, text=True)
-    expected = {_STATE_TOPIC, "tankguard/panda/command", transforms_topic("panda")}
+    expected = {
+        _STATE_TOPIC,
+        "tankguard/panda/command",
+        transforms_topic("panda"),
+        events_log_topic("panda"),
+    }
     mesh = f"package://example-robot-data/{_MESH}"
     outside = "package://example-robot-data/../../../../../etc/hostname"
     try:
@@ -112,6 +125,7 @@ def test_a_foxglove_client_sees_the_running_stack_live(tmp_path: Path) -> None:
     assert (state["encoding"], state["schemaEncoding"]) == ("cdr", "ros2msg")
     assert state["schemaName"] == typename_of(RobotState)
     assert state["schema"] == schema_text(typename_of(RobotState))
+    assert by_topic[events_log_topic("panda")]["schemaName"] == "foxglove.Log"
     transforms = by_topic[transforms_topic("panda")]
     assert (transforms["schemaName"], transforms["encoding"]) == (
         "foxglove.FrameTransforms",
@@ -146,3 +160,23 @@ def test_an_asset_out_of_the_robots_description_is_refused() -> None:
     assert resolve_asset("package://other/robots/panda_description/urdf/panda.urdf") is None
     assert resolve_asset("package://example-robot-data/../../../etc/passwd") is None
     assert resolve_asset("file:///etc/passwd") is None
+
+
+def test_a_safety_event_is_a_log_line_naming_what_and_where() -> None:
+    event = SafetyEvent(
+        seq=4170,
+        time=4_170_000_000,
+        task_time=3_877_000_000,
+        kind=SafetyEventKind.COLLISION_DETECTED,
+        mode=1,
+        joints=np.array([False, True, False, True, False, False, False]),
+        energy=np.full(7, 0.65),
+        kinetic_energy=0.0123,
+        plan_hash="p",
+        task_hash="t",
+    )
+    # foxglove.Log is opaque in Python: read its protobuf (level is field 2, message field 3)
+    encoded = safety_log(event).encode()
+    text = b"collision detected on joints [2, 4] at task time 3.877 s (kinetic energy 0.0123 J)"
+    assert bytes([3 << 3 | 2, len(text)]) + text in encoded
+    assert bytes([2 << 3, LogLevel.Error.value]) in encoded

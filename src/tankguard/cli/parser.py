@@ -240,6 +240,14 @@ def _view(args: argparse.Namespace) -> int:
     from tankguard.protocol.transport import Role
     from tankguard.services import live_view
 
+    if args.write_layout is not None:
+        from tankguard.services.foxglove_layout import layout_json
+
+        args.write_layout.parent.mkdir(parents=True, exist_ok=True)
+        args.write_layout.write_text(layout_json(args.robot_name or DEFAULT_ROBOT_NAME))
+        print(f"view: wrote the Foxglove layout {args.write_layout}")
+        return 0
+
     values = _settings(
         live_view.ViewConfig,
         args,
@@ -367,6 +375,9 @@ def build_parser() -> argparse.ArgumentParser:
     _add_common(p)
     p.add_argument("--port", type=int, help="the WebSocket's port (default 8765; 0: a free one)")
     p.add_argument("--rate", type=float, help="the most messages a second a topic is shown at")
+    p.add_argument(
+        "--write-layout", type=Path, metavar="FILE", help="write the Foxglove layout and exit"
+    )
     p.set_defaults(run=_view)
 
     p = sub.add_parser("replay", help="publish a recording back onto zenoh with its timing")

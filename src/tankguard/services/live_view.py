@@ -8,9 +8,10 @@ its own. A screen shows no 1 kHz: a topic faster than `rate_hz` (50 Hz by defaul
 to it by wall clock, and the slower ones (safety events, the hand, the truth at 100 Hz when
 thinned to 50) pass as they come. Beside them, what the 3D panel needs to draw the robot: the
 transforms of every link of the URDF in the `world` frame (FrameTransforms, from the thinned
-RobotStates and the hand's last width, by pinocchio on the same URDF), and the URDF and its
-meshes served as `package://` assets (the shipped layout, docs/foxglove/tankguard.json, loads
-the URDF from there).
+RobotStates and the hand's last width, by pinocchio on the same URDF), each safety event as a
+line of Foxglove's log (foxglove.Log: what happened, on which joints, at which task time), and
+the URDF and its meshes served as `package://` assets (the shipped layout,
+docs/foxglove/tankguard.json, services.foxglove_layout, loads the URDF from there).
 """
 
 from __future__ import annotations
@@ -24,13 +25,21 @@ from typing import Final
 import foxglove
 import numpy as np
 import pinocchio as pin
-from foxglove.channels import FrameTransformsChannel
-from foxglove.messages import FrameTransform, FrameTransforms, Quaternion, Timestamp, Vector3
+from foxglove.channels import FrameTransformsChannel, LogChannel
+from foxglove.messages import (
+    FrameTransform,
+    FrameTransforms,
+    Log,
+    LogLevel,
+    Quaternion,
+    Timestamp,
+    Vector3,
+)
 
 from tankguard.protocol.codec import decode, typename_of
 from tankguard.protocol.description import panda_description_dir, panda_urdf_path
 from tankguard.protocol.keys import ALL, DEFAULT_ROBOT_NAME
-from tankguard.protocol.messages import GripperState, RobotState
+from tankguard.protocol.messages import GripperState, RobotState, SafetyEvent, SafetyEventKind
 from tankguard.protocol.robot import ARM_JOINT_NAMES, FINGER_JOINT_NAMES, HAND_MAX_WIDTH, Vector
 from tankguard.protocol.transport import TransportConfig
 from tankguard.protocol.validation import number, reraised, string
@@ -41,11 +50,14 @@ from tankguard.services.runtime import ServiceRuntime
 
 __all__ = [
     "DESCRIPTION_PACKAGE",
+    "WORLD_FRAME",
     "FoxgloveSink",
     "LinkTransforms",
     "ViewConfig",
+    "events_log_topic",
     "main",
     "resolve_asset",
+    "safety_log",
     "transforms_topic",
     "urdf_uri",
 ]
@@ -57,6 +69,13 @@ WORLD_FRAME: Final = "world"
 DESCRIPTION_PACKAGE: Final = "example-robot-data"
 _STATE: Final = typename_of(RobotState)
 _GRIPPER: Final = typename_of(GripperState)
+_EVENT: Final = typename_of(SafetyEvent)
+_EVENT_LEVEL: Final = {
+    SafetyEventKind.STARTED: LogLevel.Info,
+    SafetyEventKind.COLLISION_DETECTED: LogLevel.Error,
+    SafetyEventKind.DRAIN_STARTED: LogLevel.Warning,
+    SafetyEventKind.COMPLIANT: LogLevel.Warning,
+}
 
 
 def _package_root() -> Path:
@@ -73,6 +92,24 @@ def urdf_uri() -> str:
 def transforms_topic(robot_name: str) -> str:
     """The topic of the links' transforms (the view's own, never on zenoh)."""
     return f"tankguard/{robot_name}/view/transforms"
+
+
+def events_log_topic(robot_name: str) -> str:
+    """The topic of the safety events as log lines (the view's own, never on zenoh)."""
+    return f"tankguard/{robot_name}/view/safety_log"
+
+
+def safety_log(event: SafetyEvent) -> Log:
+    """A safety event as a line of Foxglove's log."""
+    kind = SafetyEventKind(event.kind)
+    joints = [j + 1 for j, outside in enumerate(event.joints) if outside]
+    where = f" on joints {joints}" if joints else ""
+    text = (
+        f"{kind.name.lower().replace('_', ' ')}{where} at task time {event.task_time * 1e-9:.3f} s"
+        f" (kinetic energy {event.kinetic_energy:.4f} J)"
+    )
+    stamp = Timestamp(sec=event.time // 1_000_000_000, nsec=event.time % 1_000_000_000)
+    return Log(timestamp=stamp, level=_EVENT_LEVEL[kind], message=text, name="tankguard safety")
 
 
 def resolve_asset(uri: str) -> bytes | None:
@@ -162,6 +199,7 @@ class FoxgloveSink:
         self._schemas = tankguard_schemas()
         self._links = LinkTransforms()
         self._transforms = FrameTransformsChannel(transforms_topic(robot_name), context=context)
+        self._events = LogChannel(events_log_topic(robot_name), context=context)
         self.shown: dict[str, int] = {}
         self.thinned: dict[str, int] = {}
 
@@ -191,6 +229,8 @@ class FoxgloveSink:
         channel = self._channel(topic, typename)
         if typename == _GRIPPER:  # rare: every one counts for the fingers' width
             self._links.width = decode(bytes(payload), GripperState).width
+        elif typename == _EVENT:  # rare: every one is told
+            self._events.log(safety_log(decode(bytes(payload), SafetyEvent)), log_time=log_time_ns)
         now = time.monotonic_ns()
         key = (topic, typename)
         if now - self._last_ns.get(key, now - self._period_ns) < self._period_ns:
