@@ -2,15 +2,19 @@
 
 from __future__ import annotations
 
+import os
+import subprocess
 from importlib import resources
 from pathlib import Path
 
 import numpy as np
 import pytest
+from PIL import Image
 
 from tankguard.analysis.run_figures import Series, decimate
 from tankguard.cli.parser import main as tankguard_main
 from tests.support.runs import record_baseline_run
+from tests.support.stack import tankguard_command
 
 
 @pytest.fixture(scope="module")
@@ -118,3 +122,31 @@ def test_a_reference_is_drawn_over_the_runs_span_only() -> None:
     assert shown.values.shape == (len(shown.t), 7)
     np.testing.assert_array_equal(shown.values[:, 0], shown.t)
     assert (shown.label, shown.color) == ("q*", "black")
+
+
+@pytest.mark.slow
+def test_the_video_of_a_run_is_rendered_offscreen_into_its_page(
+    recording: Path, tmp_path: Path
+) -> None:
+    # a process of its own: MuJoCo takes its OpenGL when first imported, and the command line
+    # sets it (offscreen) before that
+    out = tmp_path / "report"
+    env = {k: v for k, v in os.environ.items() if k != "MUJOCO_GL"}
+    command = tankguard_command("report", str(recording), "-o", str(out), "--video")
+    done = subprocess.run(
+        command, check=False, env=env, capture_output=True, text=True, timeout=300
+    )
+    assert done.returncode == 0, done.stderr
+    assert "report: rendered" in done.stdout
+    with Image.open(out / "run.gif") as gif:
+        # the 2 s run at 15 frames a second of its own time
+        assert gif.n_frames == 30
+        assert gif.size == (400, 300)
+        gif.seek(0)
+        first = np.asarray(gif.convert("RGB"), dtype=np.int16)
+        gif.seek(29)
+        last = np.asarray(gif.convert("RGB"), dtype=np.int16)
+    # the overlay's clock changed, and the scene was drawn (not a blank frame)
+    assert np.abs(first - last).sum() > 0
+    assert first.std() > 10
+    assert "run.gif" in (out / "index.html").read_text()

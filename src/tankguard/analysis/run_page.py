@@ -221,12 +221,14 @@ def write_run_page(
     plan: Plan | None = None,
     candidates: Sequence[Plan] = (),
     task: Task | None = None,
+    media: Sequence[Path] = (),
 ) -> RunPage:
     """Read the run at path once and write its figures and index.html into out.
 
     plan: the plan the run played (PlanMismatchError if the run names another); candidates:
     plans to look in for the one a guarded run names (a run that names none uses none of them);
-    task: the run's task, for the pre-impact figure.
+    task: the run's task, for the pre-impact figure; media: images already made of the run
+    (its video), shown first.
     """
     run = read_run(path)
     out.mkdir(parents=True, exist_ok=True)
@@ -239,6 +241,6 @@ def write_run_page(
         report.notes.append("task: no sim world truth in the run, so no task verdict")
     if run.has_guard:
         tables.append(_table("Safety layer", summarise_guard(guard_trace(run)).to_json()))
-    report.figures = _figures(run, plan, task, out, report.notes)
+    report.figures = [*media, *_figures(run, plan, task, out, report.notes)]
     report.index.write_text(_page(run, report, tables), encoding="utf-8")
     return report

@@ -7,6 +7,7 @@ MuJoCo, pinocchio or CasADi, and adding the parsers loads none of them.
 from __future__ import annotations
 
 import argparse
+import os
 from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, TypeVar
@@ -59,13 +60,28 @@ def _cached_plans(task: Task) -> list[Plan]:
 
 
 def _report(args: argparse.Namespace) -> int:
+    if args.video:
+        # MuJoCo takes its OpenGL from MUJOCO_GL when first imported: offscreen, before that.
+        os.environ.setdefault("MUJOCO_GL", "egl")
     from tankguard.analysis.run_page import write_run_page
     from tankguard.control.plan import load_plan
 
     task = _task_of(args)
     plan = None if args.plan is None else load_plan(args.plan)
     candidates = [] if plan is not None else _cached_plans(task)
-    report = write_run_page(args.file, args.output, plan=plan, candidates=candidates, task=task)
+    media = []
+    if args.video:
+        from tankguard.workflows.run_video import render_video
+
+        video = render_video(args.file, args.output / "run.gif", task)
+        print(
+            f"report: rendered {video.path} ({video.frames} frames, {video.width}x{video.height},"
+            f" {video.size_bytes / 1e6:.2f} MB in {video.render_s:.1f} s)"
+        )
+        media.append(video.path)
+    report = write_run_page(
+        args.file, args.output, plan=plan, candidates=candidates, task=task, media=media
+    )
     for note in report.notes:
         print(f"report: {note}")
     print(f"report: wrote {report.index} ({len(report.figures)} figures)")
@@ -204,6 +220,9 @@ def add_parsers(sub: argparse._SubParsersAction[_Parser]) -> None:
         "--task",
         type=Path,
         help="the run's task file: its cached plan, its phases' body regions (default: shipped)",
+    )
+    p.add_argument(
+        "--video", action="store_true", help="also the run rendered by MuJoCo offscreen (GIF)"
     )
     p.set_defaults(run=_report)
 
