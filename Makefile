@@ -7,7 +7,7 @@ VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 
-.PHONY: demo test check lint typecheck unit bench clean
+.PHONY: demo test check lint typecheck unit bench compose-check clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -31,6 +31,11 @@ test: lint typecheck unit
 
 check: lint typecheck
 	$(BIN)/pytest -m "not slow"
+
+# The image built without a container registry and compose.yaml run 40 s in real time (needs
+# dockerd, docker-compose and debootstrap; see docker/compose-check.sh).
+compose-check: $(STAMP)
+	PYTHON=$(BIN)/python ./docker/compose-check.sh
 
 bench: $(STAMP)
 	$(BIN)/tankguard bench loop --json

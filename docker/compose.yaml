@@ -1,9 +1,14 @@
-# `docker compose -f docker/compose.yaml up`: the tankguard stack, one container per service.
-# The robot-server is the zenoh hub; the others connect to it by service name. Endpoints come
-# from the zenoh config files here, or from TANKGUARD_CONNECT / TANKGUARD_LISTEN.
-# A real robot: TANKGUARD_BACKEND=fci TANKGUARD_ROBOT_IP=<the robot's FCI address>; see the
-# README's "Real robots" (host network, a real-time kernel).
-name: tankguard
+# `docker-compose -f docker/compose.yaml up` (Debian's docker-compose 1.29, and `docker compose`):
+# the tankguard stack, one container per service, running the guarded peg-in-hole task.
+#
+# `plan` (one shot) plans the task and calibrates the tanks into the shared cache volume; the
+# controller starts once it has, with TANKGUARD_LAW (guarded by default: the plan through the
+# tanks; also hold, baseline, plan, monitor). The robot-server is the zenoh hub; the others
+# connect to it by service name, and each one's healthcheck is its liveliness token on zenoh
+# (`tankguard alive`). Endpoints come from the zenoh config files here, or from
+# TANKGUARD_CONNECT / TANKGUARD_LISTEN. Without a container registry, docker/build-offline.sh
+# builds the image first (`make compose-check` does, then runs this file 40 s and judges the
+# recording). A real robot: docker/compose.fci.yaml over this file; see "Real robots".
 
 x-service: &service
   build:
@@ -13,9 +18,16 @@ x-service: &service
   volumes:
     - ./zenoh-hub.json5:/etc/tankguard/zenoh-hub.json5:ro
     - ./zenoh-client.json5:/etc/tankguard/zenoh-client.json5:ro
+    - ./tankguard.toml:/etc/tankguard/tankguard.toml:ro
     - ../recordings:/data/recordings
+    - tankguard-cache:/cache
 
 services:
+  plan:
+    <<: *service
+    command: [plan, --budget, /cache/budget.npz]
+    restart: "no"
+
   robot-server:
     <<: *service
     command:
@@ -24,26 +36,36 @@ services:
       - --robot-ip=${TANKGUARD_ROBOT_IP:-}
       - --robot-name=${TANKGUARD_ROBOT_NAME:-panda}
       - --mode=${TANKGUARD_MODE:-realtime}
+      - --config=/etc/tankguard/tankguard.toml
       - --zenoh-config=/etc/tankguard/zenoh-hub.json5
       - --listen=${TANKGUARD_LISTEN:-tcp/0.0.0.0:7447}
       - --await=controller,recorder
-    # libfranka's real-time thread (realtime = "enforce") needs SCHED_FIFO in the container.
-    cap_add: [SYS_NICE]
-    ulimits:
-      rtprio: 99
-      memlock: -1
+    healthcheck:
+      test: [CMD, tankguard, alive, robot-server, --connect=tcp/127.0.0.1:7447]
+      interval: 5s
+      timeout: 10s
+      retries: 12
 
   controller:
     <<: *service
-    depends_on: [robot-server]
+    depends_on:
+      plan: {condition: service_completed_successfully}
+      robot-server: {condition: service_started}
     command:
       - controller
       - --robot-name=${TANKGUARD_ROBOT_NAME:-panda}
       - --zenoh-config=/etc/tankguard/zenoh-client.json5
       - --connect=${TANKGUARD_CONNECT:-tcp/robot-server:7447}
+      - --law=${TANKGUARD_LAW:-guarded}
+      - --budget=/cache/budget.npz
       # Containers are not pinned to CPUs: in real time the controller polls for each state,
       # as `tankguard up --no-pin` has it do (0 blocks at once; lock-step on a shared CPU).
       - --poll-us=${TANKGUARD_POLL_US:-2000}
+    healthcheck:
+      test: [CMD, tankguard, alive, controller, --connect=tcp/robot-server:7447]
+      interval: 5s
+      timeout: 10s
+      retries: 12
 
   recorder:
     <<: *service
@@ -53,3 +75,12 @@ services:
       - --zenoh-config=/etc/tankguard/zenoh-client.json5
       - --connect=${TANKGUARD_CONNECT:-tcp/robot-server:7447}
       - --output=/data/recordings/compose.mcap
+      - --overwrite
+    healthcheck:
+      test: [CMD, tankguard, alive, recorder, --connect=tcp/robot-server:7447]
+      interval: 5s
+      timeout: 10s
+      retries: 12
+
+volumes:
+  tankguard-cache:

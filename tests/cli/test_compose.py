@@ -1,4 +1,5 @@
-"""Docker cannot run here: check that compose.yaml's services run commands the CLI has."""
+"""compose.yaml's services run commands the CLI has, in the order and with the files the task
+needs (`make compose-check` runs the stack itself; it needs dockerd, so it is not a test)."""
 
 from __future__ import annotations
 
@@ -23,7 +24,7 @@ def _substituted(command: list[str], environment: dict[str, str]) -> list[str]:
 def test_each_compose_service_runs_an_existing_subcommand() -> None:
     compose = yaml.safe_load((ROOT / "docker" / "compose.yaml").read_text())
     services = compose["services"]
-    assert set(services) == {"robot-server", "controller", "recorder"}
+    assert set(services) == {"plan", "robot-server", "controller", "recorder"}
     parser = build_parser()
     for name, service in services.items():
         args = parser.parse_args(_substituted(service["command"], {}))
@@ -48,7 +49,8 @@ def test_the_robot_is_chosen_by_the_environment() -> None:
 def test_the_secure_profile_gives_each_service_its_own_certificate_as_secrets() -> None:
     base = yaml.safe_load((ROOT / "docker" / "compose.yaml").read_text())
     secure = yaml.safe_load((ROOT / "docker" / "compose.secure.yaml").read_text())
-    assert set(secure["services"]) == set(base["services"])
+    # every service that speaks zenoh; the plan only plans into the cache volume
+    assert set(secure["services"]) == set(base["services"]) - {"plan"}
     files = {name: Path(entry["file"]).name for name, entry in secure["secrets"].items()}
     parser = build_parser()
     for name, service in secure["services"].items():
@@ -58,11 +60,58 @@ def test_the_secure_profile_gives_each_service_its_own_certificate_as_secrets() 
         assert all(e.startswith("tls/") for e in [*args.connect, *args.listen])
         mounted = {secret["target"]: files[secret["source"]] for secret in service["secrets"]}
         # The files service_files looks for, each from the file `tankguard certs` wrote so.
-        expected = {"ca.crt", f"{name}.crt", f"{name}.key"}
+        # and the monitor's, which may only watch liveliness tokens, for the healthcheck
+        expected = {"ca.crt", f"{name}.crt", f"{name}.key", "monitor.crt", "monitor.key"}
         assert mounted == {target: target for target in expected}
+        check = parser.parse_args(service["healthcheck"]["test"][2:])
+        assert (check.command, check.services) == ("alive", [name])
+        assert check.secure == Path("/run/secrets")
+        assert all(e.startswith("tls/") for e in check.connect)
 
 
 def test_the_unpinned_containers_controller_polls_as_tankguard_up_unpinned_does() -> None:
     compose = yaml.safe_load((ROOT / "docker" / "compose.yaml").read_text())
     command = _substituted(compose["services"]["controller"]["command"], {})
     assert build_parser().parse_args(command).poll_us == UNPINNED_POLL_US
+
+
+def test_the_controller_runs_the_guarded_plan_once_the_plan_service_has_calibrated() -> None:
+    compose = yaml.safe_load((ROOT / "docker" / "compose.yaml").read_text())
+    services = compose["services"]
+    parser = build_parser()
+    plan = parser.parse_args(_substituted(services["plan"]["command"], {}))
+    controller = services["controller"]
+    args = parser.parse_args(_substituted(controller["command"], {}))
+    assert (args.law, args.budget) == ("guarded", plan.budget)
+    assert controller["depends_on"]["plan"] == {"condition": "service_completed_successfully"}
+    chosen = parser.parse_args(_substituted(controller["command"], {"TANKGUARD_LAW": "hold"}))
+    assert chosen.law == "hold"
+    # the budget lives in the volume the plan service and the controller share
+    volume = "tankguard-cache:/cache"
+    assert volume in services["plan"]["volumes"]
+    assert volume in controller["volumes"]
+
+
+def test_each_service_speaking_zenoh_is_checked_by_its_liveliness_token() -> None:
+    compose = yaml.safe_load((ROOT / "docker" / "compose.yaml").read_text())
+    parser = build_parser()
+    for name, service in compose["services"].items():
+        if name == "plan":
+            assert "healthcheck" not in service
+            continue
+        test = service["healthcheck"]["test"]
+        assert test[:2] == ["CMD", "tankguard"]
+        check = parser.parse_args(test[2:])
+        assert (check.command, check.services) == ("alive", [name])
+
+
+def test_real_time_limits_only_where_the_real_robot_is_used() -> None:
+    base = yaml.safe_load((ROOT / "docker" / "compose.yaml").read_text())
+    assert all("ulimits" not in service for service in base["services"].values())
+    fci = yaml.safe_load((ROOT / "docker" / "compose.fci.yaml").read_text())
+    robot = fci["services"]["robot-server"]
+    assert robot["ulimits"]["rtprio"] == 99
+    # ${VAR:?message} refuses to start without VAR; given, it is VAR
+    required = [c.replace(":?", ":-") for c in robot["command"]]
+    args = build_parser().parse_args(_substituted(required, {"TANKGUARD_ROBOT_IP": "172.16.0.2"}))
+    assert (args.robot, args.robot_ip) == ("fci", "172.16.0.2")

@@ -18,6 +18,7 @@ if TYPE_CHECKING:
     from tankguard.control.plan import Plan
     from tankguard.control.task_schema import Task
     from tankguard.protocol.json_record import JsonRecord
+    from tankguard.workflows.planner import PlanOutcome
 
 __all__ = ["add_parsers"]
 
@@ -38,6 +39,18 @@ def _info(args: argparse.Namespace) -> int:
     from tankguard.analysis.recording_summary import summarize
 
     print("\n".join(summarize(args.file).lines()))
+    if args.verdict:
+        from tankguard.analysis.guard_verdict import guard_trace, summarise_guard
+        from tankguard.analysis.run_data import read_run
+        from tankguard.analysis.task_verdict import judge_task
+
+        run = read_run(args.file)
+        figures = judge_task(run).to_json() if len(run.world) else {"task": "no sim world truth"}
+        if run.has_guard:
+            figures |= {
+                f"tanks_{k}": v for k, v in summarise_guard(guard_trace(run)).to_json().items()
+            }
+        print_figures(figures)
     return 0
 
 
@@ -125,12 +138,30 @@ def _plan(args: argparse.Namespace) -> int:
     task = default_task() if args.task is None else load_task(args.task)
     outcome = planner.plan_task(task, output=args.output, force=args.force)
     figures = planner.plan_figures(outcome)
+    if args.budget is not None:
+        figures["budget"] = str(_calibrated_budget(task, outcome, args.budget))
     if args.json:
         print_figures({**figures, "pre_impact": planner.pre_impact_figures(outcome.plan)}, True)
     else:
         print_figures(figures)
         print("\n".join(planner.pre_impact_lines(outcome.plan)))
     return 0
+
+
+def _calibrated_budget(task: Task, outcome: PlanOutcome, budget: Path) -> Path:
+    """The demo's calibration of the plan (three monitor-only runs in one process, cached),
+    its budget copied to budget; the runs recorded beside it."""
+    import shutil
+
+    from tankguard.control.robot_model import RobotModel
+    from tankguard.workflows.demo_human import demo_calibration, demo_context
+
+    recordings = budget.parent / "calibration"
+    context = demo_context(task, outcome, RobotModel(), recordings)
+    calibration = demo_calibration(context, recordings)
+    budget.parent.mkdir(parents=True, exist_ok=True)
+    shutil.copyfile(calibration.budget_path, budget)
+    return budget
 
 
 def _calibrate(args: argparse.Namespace) -> int:
@@ -208,6 +239,7 @@ def add_parsers(sub: argparse._SubParsersAction[_Parser]) -> None:
 
     p = sub.add_parser("info", help="what a recording holds")
     p.add_argument("file", type=Path)
+    p.add_argument("--verdict", action="store_true", help="also the task's and the tanks' verdicts")
     p.set_defaults(run=_info)
 
     p = sub.add_parser(
@@ -234,6 +266,12 @@ def add_parsers(sub: argparse._SubParsersAction[_Parser]) -> None:
     p.add_argument("task", type=Path, nargs="?", help="task file (default: the shipped one)")
     p.add_argument("--output", "-o", type=Path, help="also write the plan here (.npz)")
     p.add_argument("--force", action="store_true", help="plan again even if cached")
+    p.add_argument(
+        "--budget",
+        type=Path,
+        metavar="FILE",
+        help="also calibrate the tanks as the demo does and write their budget here",
+    )
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
     p.set_defaults(run=_plan)
 

@@ -23,8 +23,12 @@ from tankguard.cli.output import print_figures, print_table
 from tankguard.control.robot_model import RobotModel
 from tankguard.control.task_loader import default_task
 from tankguard.workflows import planner, task_run
-from tankguard.workflows.battery import RunContext
-from tankguard.workflows.demo_human import CHEST, demo_calibration, demo_human_collision
+from tankguard.workflows.demo_human import (
+    CHEST,
+    demo_calibration,
+    demo_context,
+    demo_human_collision,
+)
 
 __all__ = ["run_demo"]
 
@@ -64,15 +68,7 @@ def run_demo(output: Path) -> int:
     outcome = planner.plan_task(task)
     print_figures(planner.plan_figures(outcome))
     recordings = output.parent
-    context = RunContext(
-        after_arrival_s=2.5,
-        task=task,
-        plan=outcome.plan,
-        plan_path=outcome.path,
-        model=model,
-        out=recordings,
-        services=False,
-    )
+    context = demo_context(task, outcome, model, recordings)
     _step(
         "demo 2/4: the detectors' calibration: three monitor-only runs in one process, the "
         "joints' friction at the model's value and 15 % below and above; the tanks' budget "

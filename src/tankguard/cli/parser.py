@@ -207,6 +207,7 @@ def _controller(args: argparse.Namespace) -> int:
             "robot_name": args.robot_name,
             "law": args.law,
             "plan": args.plan,
+            "budget": args.budget,
             "poll_us": args.poll_us,
         },
         nested=set(),
@@ -234,6 +235,27 @@ def _recorder(args: argparse.Namespace) -> int:
         values | {"transport": _transport(args, Role.CLIENT, ServiceRole.RECORDER, None)},
     )
     return recorder.main(config)
+
+
+def _alive(args: argparse.Namespace) -> int:
+    """0 when every named service's liveliness token is there (a container's healthcheck)."""
+    import time
+
+    from tankguard.protocol.keys import RobotKeys
+    from tankguard.protocol.transport import Role, open_session
+    from tankguard.services.runtime import await_tokens
+
+    transport = _transport(args, Role.CLIENT, ServiceRole.MONITOR, None)
+    keys = RobotKeys(args.robot_name or DEFAULT_ROBOT_NAME)
+    deadline = time.monotonic() + args.timeout
+    with open_session(transport) as session:
+        missing = await_tokens(
+            session, keys.alive_prefix, set(args.services), lambda: time.monotonic() < deadline
+        )
+    if missing:
+        print(f"alive: not alive within {args.timeout:g} s: {', '.join(sorted(missing))}")
+        return 1
+    return 0
 
 
 def _view(args: argparse.Namespace) -> int:
@@ -359,6 +381,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--law", choices=[name.value for name in LawName])
     p.add_argument("--plan", type=Path, help="the plan law's plan file (default: the cached one)")
     p.add_argument(
+        "--budget", type=Path, help="the guarded law's energy budget (tankguard plan --budget)"
+    )
+    p.add_argument(
         "--poll-us",
         type=int,
         help="poll this long for each state before blocking (real time on a CPU of its own)",
@@ -370,6 +395,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--output", "-o", type=Path)
     p.add_argument("--overwrite", action="store_true", help="replace an existing file")
     p.set_defaults(run=_recorder)
+
+    p = sub.add_parser("alive", help="exit 0 when the named services are alive (a healthcheck)")
+    _add_common(p)
+    p.add_argument("services", nargs="+", help="service names: robot-server, controller, ...")
+    p.add_argument("--timeout", type=float, default=5.0, help="how long to wait [s]")
+    p.set_defaults(run=_alive)
 
     p = sub.add_parser("view", help="Foxglove's live view of tankguard/** (WebSocket, loopback)")
     _add_common(p)

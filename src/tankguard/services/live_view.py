@@ -43,7 +43,12 @@ from tankguard.protocol.messages import GripperState, RobotState, SafetyEvent, S
 from tankguard.protocol.robot import ARM_JOINT_NAMES, FINGER_JOINT_NAMES, HAND_MAX_WIDTH, Vector
 from tankguard.protocol.transport import TransportConfig
 from tankguard.protocol.validation import number, reraised, string
-from tankguard.recording import UnknownTypeError, tankguard_schemas
+from tankguard.recording import (
+    MESSAGE_ENCODING,
+    SCHEMA_ENCODING,
+    UnknownTypeError,
+    tankguard_schemas,
+)
 from tankguard.services.errors import ServiceConfigError
 from tankguard.services.recorder import run_recorder
 from tankguard.services.runtime import ServiceRuntime
@@ -209,9 +214,9 @@ class FoxgloveSink:
             text = self._schemas.get(typename)
             if text is None:
                 raise UnknownTypeError(f"no schema for type {typename!r} on {topic!r}")
-            schema = foxglove.Schema(name=typename, encoding="ros2msg", data=text.encode())
+            schema = foxglove.Schema(name=typename, encoding=SCHEMA_ENCODING, data=text.encode())
             channel = foxglove.Channel(
-                topic, schema=schema, message_encoding="cdr", context=self._context
+                topic, schema=schema, message_encoding=MESSAGE_ENCODING, context=self._context
             )
             self._channels[(topic, typename)] = channel
         return channel

@@ -33,9 +33,12 @@ from tankguard.analysis.battery.detector_table import (
 from tankguard.analysis.battery.results import CollisionRow, GuardedOutcome
 from tankguard.control.energy_budget import EnergyBudget, load_budget, plan_content_hash
 from tankguard.control.plan_cache import cache_dir
+from tankguard.control.robot_model import RobotModel
+from tankguard.control.task_schema import Task
 from tankguard.protocol.json_record import JsonRecord, json_object
 from tankguard.protocol.robot import Vector
 from tankguard.workflows.battery import RunContext, run_job, training_budget
+from tankguard.workflows.planner import PlanOutcome
 from tankguard.workflows.scenario import Scenario, scenario_from_mapping
 
 __all__ = [
@@ -43,6 +46,7 @@ __all__ = [
     "DemoCollision",
     "cached_thresholds",
     "demo_calibration",
+    "demo_context",
     "demo_human_collision",
 ]
 
@@ -95,6 +99,20 @@ class DemoCalibration:
     budget: EnergyBudget
     tuned: dict[str, Vector]
     from_cache: bool
+
+
+def demo_context(task: Task, plan: PlanOutcome, model: RobotModel, recordings: Path) -> RunContext:
+    """What the demo's runs share: in one process, recorded under recordings, collision runs
+    ending 2.5 s after the part is due."""
+    return RunContext(
+        after_arrival_s=2.5,
+        task=task,
+        plan=plan.plan,
+        plan_path=plan.path,
+        model=model,
+        out=recordings,
+        services=False,
+    )
 
 
 def demo_calibration(context: RunContext, recordings: Path) -> DemoCalibration:
