@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 import subprocess
 from importlib import resources
 from pathlib import Path
@@ -150,3 +151,14 @@ def test_the_video_of_a_run_is_rendered_offscreen_into_its_page(
     assert np.abs(first - last).sum() > 0
     assert first.std() > 10
     assert "run.gif" in (out / "index.html").read_text()
+
+
+def test_info_tells_the_task_and_the_tanks_verdicts_when_asked(
+    recording: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert tankguard_main(["info", str(recording), "--verdict"]) == 0
+    printed = capsys.readouterr().out
+    # a 2 s baseline run: the task is far from done, and no tanks ran
+    assert re.search(r"task_completed: False", printed)
+    assert "reflex: False" in printed
+    assert "tanks_" not in printed
