@@ -4,11 +4,15 @@
 # $TANKGUARD_CHECK_SECONDS (40) of the guarded task, stopped as Ctrl-C would, and its recording
 # judged by `tankguard info --verdict`: the task's progress, the robot's reflexes, the lost
 # packets (the robot-server's last line), the tanks' interventions. TANKGUARD_MODE=lockstep
-# runs the loop in lock-step instead of real time.
+# runs the loop in lock-step instead of real time; TANKGUARD_COMPOSE_OVER names files to lay
+# over compose.yaml (docker/compose.human.yaml: the demo's chest in the path).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 seconds=${TANKGUARD_CHECK_SECONDS:-40}
 compose=(docker-compose -f docker/compose.yaml)
+for over in ${TANKGUARD_COMPOSE_OVER:-}; do
+    compose+=(-f "$over")
+done
 python=${PYTHON:-.venv/bin/python}
 
 started=$(date +%s)

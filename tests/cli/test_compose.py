@@ -115,3 +115,17 @@ def test_real_time_limits_only_where_the_real_robot_is_used() -> None:
     required = [c.replace(":?", ":-") for c in robot["command"]]
     args = build_parser().parse_args(_substituted(required, {"TANKGUARD_ROBOT_IP": "172.16.0.2"}))
     assert (args.robot, args.robot_ip) == ("fci", "172.16.0.2")
+
+
+def test_the_human_override_places_the_demos_chest_before_the_robot_starts() -> None:
+    base = yaml.safe_load((ROOT / "docker" / "compose.yaml").read_text())
+    human = yaml.safe_load((ROOT / "docker" / "compose.human.yaml").read_text())
+    parser = build_parser()
+    plan = parser.parse_args(human["services"]["plan"]["command"])
+    robot = human["services"]["robot-server"]
+    args = parser.parse_args(_substituted(robot["command"], {}))
+    assert args.config == plan.human_config
+    assert plan.budget == parser.parse_args(base["services"]["plan"]["command"]).budget
+    assert robot["depends_on"]["plan"] == {"condition": "service_completed_successfully"}
+    # the file is in the volume both share
+    assert str(plan.human_config).startswith("/cache/")

@@ -140,6 +140,8 @@ def _plan(args: argparse.Namespace) -> int:
     figures = planner.plan_figures(outcome)
     if args.budget is not None:
         figures["budget"] = str(_calibrated_budget(task, outcome, args.budget))
+    if args.human_config is not None:
+        figures["human_config"] = str(_human_config(task, outcome, args.human_config))
     if args.json:
         print_figures({**figures, "pre_impact": planner.pre_impact_figures(outcome.plan)}, True)
     else:
@@ -162,6 +164,19 @@ def _calibrated_budget(task: Task, outcome: PlanOutcome, budget: Path) -> Path:
     budget.parent.mkdir(parents=True, exist_ok=True)
     shutil.copyfile(calibration.budget_path, budget)
     return budget
+
+
+def _human_config(task: Task, outcome: PlanOutcome, path: Path) -> Path:
+    """A robot-server TOML whose sim has the demo's chest in the arm's path, placed for the
+    plan: the services then meet it as `tankguard demo`'s collision run does."""
+    from tankguard.control.robot_model import RobotModel
+    from tankguard.protocol.toml_config import dump_toml
+    from tankguard.workflows.demo_human import demo_context, demo_human_sim_table
+
+    context = demo_context(task, outcome, RobotModel(), path.parent)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(dump_toml({"robot_server.sim": demo_human_sim_table(context)}))
+    return path
 
 
 def _calibrate(args: argparse.Namespace) -> int:
@@ -271,6 +286,12 @@ def add_parsers(sub: argparse._SubParsersAction[_Parser]) -> None:
         type=Path,
         metavar="FILE",
         help="also calibrate the tanks as the demo does and write their budget here",
+    )
+    p.add_argument(
+        "--human-config",
+        type=Path,
+        metavar="FILE",
+        help="also write a robot-server TOML with the demo's chest placed for the plan",
     )
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
     p.set_defaults(run=_plan)

@@ -48,6 +48,7 @@ __all__ = [
     "demo_calibration",
     "demo_context",
     "demo_human_collision",
+    "demo_human_sim_table",
 ]
 
 _TRAINING: Final = tuple(
@@ -113,6 +114,12 @@ def demo_context(task: Task, plan: PlanOutcome, model: RobotModel, recordings: P
         out=recordings,
         services=False,
     )
+
+
+def demo_human_sim_table(context: RunContext, scenario: Scenario = CHEST) -> dict[str, object]:
+    """The robot-server's [robot_server.sim] table with the demo's chest placed for the plan
+    (a service-run sim that meets the part as the demo's collision run does)."""
+    return scenario.sim_config(context.task, context.plan, context.model).to_mapping()
 
 
 def demo_calibration(context: RunContext, recordings: Path) -> DemoCalibration:
