@@ -36,6 +36,7 @@ from tankguard.control.task_loader import default_task
 from tankguard.control.task_schema import Task
 from tankguard.protocol.body_regions import BodyRegion
 from tankguard.protocol.json_record import JsonObject, JsonRecord
+from tankguard.workflows.planner import margin_figures
 
 __all__ = ["CaseFigures", "PlanSide", "PreImpactBenchFigures", "run"]
 
@@ -72,18 +73,6 @@ class PreImpactBenchFigures(JsonRecord):
     cases: tuple[CaseFigures, ...]
 
 
-def _margin_json(margin: PoiMargin) -> JsonObject:
-    return {
-        "phase": margin.phase,
-        "poi": margin.poi,
-        "region": margin.region,
-        "speed": round(margin.speed, 4),
-        "speed_limit": round(margin.speed_limit, 4),
-        "reflected_mass": round(margin.reflected_mass, 3),
-        "energy_of_limit": round(margin.ratio, 4),
-    }
-
-
 def _side(plan: Plan, problem: PlanningProblem, margins: tuple[PoiMargin, ...]) -> PlanSide:
     facts = plan.solved
     ends = (0, *problem.phase_end_steps)
@@ -98,7 +87,7 @@ def _side(plan: Plan, problem: PlanningProblem, margins: tuple[PoiMargin, ...]) 
             round((b - a) * problem.dt, 3) for a, b in itertools.pairwise(ends)
         ),
         worst_phase_end_mm=round(max(facts.phase_end_errors_mm), 4),
-        worst_margin=None if worst is None else _margin_json(worst),
+        worst_margin=None if worst is None else margin_figures(worst),
         margins_above_limit=sum(m.ratio > 1.0 for m in margins),
     )
 

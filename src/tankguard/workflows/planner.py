@@ -21,6 +21,7 @@ from tankguard.protocol.json_record import JsonObject
 
 __all__ = [
     "PlanOutcome",
+    "margin_figures",
     "plan_figures",
     "plan_task",
     "pre_impact_figures",
@@ -105,10 +106,11 @@ def _closest(margins: tuple[PoiMargin, ...]) -> str:
 
 def pre_impact_figures(plan: Plan) -> list[JsonObject]:
     """Each point of interest's least margin per phase that names body regions, as JSON."""
-    return [_margin_figures(margin) for margin in plan.solved.pre_impact]
+    return [margin_figures(margin) for margin in plan.solved.pre_impact]
 
 
-def _margin_figures(margin: PoiMargin) -> JsonObject:
+def margin_figures(margin: PoiMargin) -> JsonObject:
+    """One margin as `tankguard plan --json` and `tankguard bench pre-impact` print it."""
     return {
         "phase": margin.phase,
         "poi": margin.poi,
@@ -118,6 +120,7 @@ def _margin_figures(margin: PoiMargin) -> JsonObject:
         "reflected_mass": round(margin.reflected_mass, 3),
         "energy_j": round(margin.energy_j, 5),
         "energy_limit_j": round(margin.energy_limit_j, 5),
+        "energy_of_limit": round(margin.ratio, 4),
         "t_s": round(margin.t_s, 2),
     }
 
