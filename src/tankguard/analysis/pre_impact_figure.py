@@ -45,7 +45,7 @@ def pre_impact_figure(run: RunData, task: Task, t: Array) -> Figure:
     payload = np.interp(times, grid, problem.payload)
     motion = poi_motion(
         problem.bare,
-        problem.loaded if problem.loaded is not None else problem.bare,
+        problem.loaded,
         pois,
         run.states["q"][rows].astype(np.float64),
         run.states["dq"][rows].astype(np.float64),

@@ -134,17 +134,17 @@ def _blended_mass(
 
 def poi_motion(
     bare: pin.Model,
-    loaded: pin.Model,
+    loaded: pin.Model | None,
     pois: tuple[PointOfInterest, ...],
     q: Vector,
     dq: Vector,
     payload: Vector,
 ) -> PoiMotion:
     """The POIs' speeds and reflected masses at each row of q, dq (T, nq), payload (T,) the
-    payload's weight in [0, 1]."""
+    payload's weight in [0, 1]; loaded: the arm with the payload (None: there is none)."""
     resolved = anchors(bare, pois)
-    models = (bare, loaded)
-    datas = (bare.createData(), loaded.createData())
+    models = (bare, bare if loaded is None else loaded)
+    datas = (models[0].createData(), models[1].createData())
     kinematics = bare.createData()
     rows = q.shape[0]
     speed = np.zeros((rows, len(resolved)))

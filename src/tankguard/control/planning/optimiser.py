@@ -480,8 +480,8 @@ def trajectory_margins(problem: PlanningProblem, q: Vector, dq: Vector) -> tuple
     nq) on its grid: from pinocchio, not the optimiser's own model (none without pre_impact)."""
     if problem.pre_impact is None:
         return ()
-    loaded = problem.loaded if problem.loaded is not None else problem.bare
-    motion = poi_motion(problem.bare, loaded, problem.pre_impact.pois, q, dq, problem.payload)
+    pois = problem.pre_impact.pois
+    motion = poi_motion(problem.bare, problem.loaded, pois, q, dq, problem.payload)
     return pre_impact_margins(motion, problem.phase_regions(), problem.dt)
 
 
