@@ -234,9 +234,8 @@ class _Rollout:
         self.lower = np.repeat(np.array(problem.bounds.lower), self.n_coefs)
         self.poi: _PoiTerms | None = None
         if problem.pre_impact is not None and problem.pre_impact.constrained:
-            function, _ = _compiled(_poi_function(problem, problem.pre_impact), compiler)
-            held = tuple(a.held for a in anchors(problem.bare, problem.pre_impact.pois))
-            self.poi = _PoiTerms(function, np.array(held))
+            function, held = _poi_function(problem, problem.pre_impact)
+            self.poi = _PoiTerms(_compiled(function, compiler)[0], held)
 
     def alpha(self, z: Symbolic) -> Symbolic:
         """The coefficients from the variables z = log(alpha) (k_o's, k_p's, k_v's): the pose
@@ -265,9 +264,10 @@ class _PoiTerms(NamedTuple):
     held: Vector
 
 
-def _poi_function(problem: PlanningProblem, pre_impact: PreImpact) -> ca.Function:
+def _poi_function(problem: PlanningProblem, pre_impact: PreImpact) -> tuple[ca.Function, Vector]:
     """poi(x, weight) -> (s, a): per point of interest |v|^2 and v^T J M^-1 J^T v (so that its
-    reflected mass along its motion is s / a), M with the payload blended in by weight."""
+    reflected mass along its motion is s / a), M with the payload blended in by weight; and
+    which of the points are held."""
     arm = SymbolicArm(problem.bare, problem.tcp_frame, problem.loaded)
     nq = arm.nq
     x = ca.SX.sym("x", 2 * nq)
@@ -275,7 +275,8 @@ def _poi_function(problem: PlanningProblem, pre_impact: PreImpact) -> ca.Functio
     q, dq = x[:nq], x[nq:]
     mass = arm.mass(q, weight=weight)
     speeds_sq, pulls = [], []
-    for anchor in anchors(problem.bare, pre_impact.pois):
+    resolved = anchors(problem.bare, pre_impact.pois)
+    for anchor in resolved:
         _, jacobian = arm.point_kinematics(q, anchor.joint, anchor.point)
         v = ca.mtimes(jacobian, dq)
         speeds_sq.append(ca.sumsqr(v))
@@ -283,7 +284,8 @@ def _poi_function(problem: PlanningProblem, pre_impact: PreImpact) -> ca.Functio
     pull = ca.horzcat(*pulls)
     inverse = ca.sum1(pull * ca.solve(mass, pull)).T
     outputs = [ca.vertcat(*speeds_sq), inverse]
-    return ca.Function("poi", [x, weight], outputs, ["x", "w"], ["s", "a"])
+    function = ca.Function("poi", [x, weight], outputs, ["x", "w"], ["s", "a"])
+    return function, np.array([a.held for a in resolved])
 
 
 def _pre_impact_excess(problem: PlanningProblem, poi: _PoiTerms, states: Symbolic) -> Symbolic:
@@ -452,7 +454,9 @@ def optimise(
     phase_rows = np.array(result["g"]).ravel()[: len(problem.phase_end_steps)]
     distances = np.sqrt(np.maximum(phase_rows, 0.0)) * planning.position_tolerance
     worst = float(distances.max())
-    margins = _margins(problem, rollout, z_opt)
+    # The optimum's rollout, evaluated once: the margins and the plan are both made of it.
+    optimum = tuple(ca.evalf(v) for v in rollout.trajectory(ca.DM(z_opt)))
+    margins = _margins(problem, np.array(optimum[2]))
     check_margins(margins, problem.name)
     if status not in _SUCCESS or worst > planning.position_tolerance * (1 + _CONSTRAINT_SLACK):
         raise PlanningError(
@@ -463,15 +467,14 @@ def optimise(
         )
     iterations, dual = int(stats["iter_count"]), float(stats["iterations"]["inf_du"][-1])
     end = (status, iterations, dual)
-    return _plan(problem, rollout, z_opt, end, solve_s, (distances, margins))
+    return _plan(problem, rollout, optimum, end, solve_s, (distances, margins))
 
 
-def _margins(problem: PlanningProblem, rollout: _Rollout, z: Vector) -> tuple[PoiMargin, ...]:
-    """The rollout's pre-impact margins at z."""
+def _margins(problem: PlanningProblem, states: Vector) -> tuple[PoiMargin, ...]:
+    """The pre-impact margins of the rollout's states (2 nq x (n + 1))."""
     if problem.pre_impact is None or not problem.pre_impact.constrained:
         return ()
     nq = problem.bare.nq
-    states = np.array(ca.evalf(rollout.trajectory(ca.DM(z))[2]))
     return trajectory_margins(problem, states[:nq].T, states[nq:].T)
 
 
@@ -488,18 +491,19 @@ def trajectory_margins(problem: PlanningProblem, q: Vector, dq: Vector) -> tuple
 def _plan(
     problem: PlanningProblem,
     rollout: _Rollout,
-    z_opt: Vector,
+    optimum: tuple[ca.DM, ...],
     end: tuple[str, int, float],
     solve_s: float,
     checks: tuple[Vector, tuple[PoiMargin, ...]],
 ) -> Plan:
-    """The plan and its facts from the optimum's rollout (eq. 19); end: the solver's status,
+    """The plan and its facts from the optimum's rollout (eq. 19: alpha, stiffness, states,
+    tau_c, as _Rollout.trajectory gives them); end: the solver's status,
     iterations and final dual infeasibility; checks: the phase ends' distances [m] and the
     pre-impact margins."""
     status, iterations, dual = end
     distances, margins = checks
     nq = problem.bare.nq
-    alpha, stiffness, states, tau = (ca.evalf(v) for v in rollout.trajectory(ca.DM(z_opt)))
+    alpha, stiffness, states, tau = optimum
     states_np = np.array(states)
     _, tau_last = rollout.step(states[:, -1], stiffness[:, -1], rollout.data[:, -1])
     tau_tb = np.hstack((np.array(tau), np.array(tau_last))).T
