@@ -18,7 +18,7 @@ if TYPE_CHECKING:
     from tankguard.control.plan import Plan
     from tankguard.control.task_schema import Task
     from tankguard.protocol.json_record import JsonRecord
-    from tankguard.workflows.planner import PlanOutcome
+    from tankguard.workflows.battery import RunContext
 
 __all__ = ["add_parsers"]
 
@@ -138,10 +138,17 @@ def _plan(args: argparse.Namespace) -> int:
     task = default_task() if args.task is None else load_task(args.task)
     outcome = planner.plan_task(task, output=args.output, force=args.force)
     figures = planner.plan_figures(outcome)
-    if args.budget is not None:
-        figures["budget"] = str(_calibrated_budget(task, outcome, args.budget))
-    if args.human_config is not None:
-        figures["human_config"] = str(_human_config(task, outcome, args.human_config))
+    if args.budget is not None or args.human_config is not None:
+        from tankguard.control.robot_model import RobotModel
+        from tankguard.workflows.demo_human import demo_context
+
+        # The demo's runs on this plan, one context for both (it records beside what it writes).
+        beside = args.budget if args.budget is not None else args.human_config
+        context = demo_context(task, outcome, RobotModel(), beside.parent / "calibration")
+        if args.budget is not None:
+            figures["budget"] = str(_calibrated_budget(context, args.budget))
+        if args.human_config is not None:
+            figures["human_config"] = str(_human_config(context, args.human_config))
     if args.json:
         print_figures({**figures, "pre_impact": planner.pre_impact_figures(outcome.plan)}, True)
     else:
@@ -150,30 +157,25 @@ def _plan(args: argparse.Namespace) -> int:
     return 0
 
 
-def _calibrated_budget(task: Task, outcome: PlanOutcome, budget: Path) -> Path:
-    """The demo's calibration of the plan (three monitor-only runs in one process, cached),
-    its budget copied to budget; the runs recorded beside it."""
+def _calibrated_budget(context: RunContext, budget: Path) -> Path:
+    """The demo's calibration of the context's plan (three monitor-only runs in one process,
+    cached, recorded under context.out), its budget copied to budget."""
     import shutil
 
-    from tankguard.control.robot_model import RobotModel
-    from tankguard.workflows.demo_human import demo_calibration, demo_context
+    from tankguard.workflows.demo_human import demo_calibration
 
-    recordings = budget.parent / "calibration"
-    context = demo_context(task, outcome, RobotModel(), recordings)
-    calibration = demo_calibration(context, recordings)
+    calibration = demo_calibration(context, context.out)
     budget.parent.mkdir(parents=True, exist_ok=True)
     shutil.copyfile(calibration.budget_path, budget)
     return budget
 
 
-def _human_config(task: Task, outcome: PlanOutcome, path: Path) -> Path:
+def _human_config(context: RunContext, path: Path) -> Path:
     """A robot-server TOML whose sim has the demo's chest in the arm's path, placed for the
     plan: the services then meet it as `tankguard demo`'s collision run does."""
-    from tankguard.control.robot_model import RobotModel
     from tankguard.protocol.toml_config import dump_toml
-    from tankguard.workflows.demo_human import demo_context, demo_human_sim_table
+    from tankguard.workflows.demo_human import demo_human_sim_table
 
-    context = demo_context(task, outcome, RobotModel(), path.parent)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(dump_toml({"robot_server.sim": demo_human_sim_table(context)}))
     return path
