@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tankguard.analysis.run_data import read_run
+from tankguard.analysis.run_data import read_run, row_at
 from tankguard.control.cartesian_impedance import BaselineController
 from tankguard.control.robot_model import RobotModel
 from tankguard.control.task_schema import Task
@@ -57,7 +57,7 @@ def motion_figures(path: str | os.PathLike[str], task: Task) -> MotionFigures:
     rate = np.abs(np.diff(states["tau_j_d"], axis=0)) / np.diff(t)[:, None]
     errors = []
     for i, end in enumerate(PhaseTimeline(task).ends_ns):
-        k = min(int(np.searchsorted(t, end * 1e-9)), len(t) - 1)
+        k = int(row_at(t, end * 1e-9))
         target = np.array(task.phase_pose(i).position)
         errors.append(round(float(np.linalg.norm(positions[k] - target)) * 1e3, 3))
     compression = float(run.world["spring_compression"].max()) if len(run.world) else 0.0

@@ -16,7 +16,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.figure import Figure
 
-from tankguard.analysis.run_data import RunData
+from tankguard.analysis.run_data import RunData, row_at
 from tankguard.analysis.run_figures import DPI, Array, event_lines
 from tankguard.control.planning.peg_in_hole import problem_from_task
 from tankguard.control.points_of_interest import poi_motion
@@ -38,8 +38,8 @@ def pre_impact_figure(run: RunData, task: Task, t: Array) -> Figure:
     problem = problem_from_task(task)
     phases = problem.phase_regions()
     pois = () if problem.pre_impact is None else problem.pre_impact.pois
-    grid = np.arange(problem.n_steps + 1) * problem.dt
-    rows = np.unique(np.clip(np.searchsorted(t, grid), 0, len(t) - 1))
+    grid = np.arange(problem.n_steps + 1, dtype=np.float64) * problem.dt
+    rows = np.unique(row_at(t, grid))
     rows = rows[(t[rows] >= 0.0) & (t[rows] <= grid[-1])]
     times = t[rows]
     payload = np.interp(times, grid, problem.payload)
@@ -52,7 +52,7 @@ def pre_impact_figure(run: RunData, task: Task, t: Array) -> Figure:
         payload,
     )
     ends = np.array(problem.phase_end_steps) * problem.dt
-    phase_of = np.minimum(np.searchsorted(ends, times), len(ends) - 1)
+    phase_of = row_at(ends, times)
     regions = [phase.regions for phase in phases]
     names = motion.names
     figure, axes = plt.subplots(len(names), 2, sharex=True, figsize=(11.0, 11.0), dpi=DPI)

@@ -28,9 +28,20 @@ from tankguard.protocol.messages import (
 from tankguard.recording import MissingDataError
 from tankguard.recording.columns import read_tables
 
-__all__ = ["Records", "RunData", "read_run"]
+__all__ = ["Records", "RunData", "read_run", "row_at"]
 
 Records = npt.NDArray[np.void]
+# One field of Records (times, seqs) or a run's times [s].
+Column = npt.NDArray[np.float64] | npt.NDArray[np.int64] | npt.NDArray[np.uint64]
+Rows = npt.NDArray[np.intp]
+
+
+def row_at(column: Column, values: Column | float) -> Rows:
+    """For each value, the first row of the sorted column at or after it, the last row for a
+    value past the end: how a run's streams (states, tanks, truth, the hand) are aligned."""
+    rows: Rows = np.clip(np.searchsorted(column, values), 0, len(column) - 1)
+    return rows
+
 
 _TYPES = (RobotState, TorqueCommand, TankState, SafetyEvent, SimWorldTruth, GripperState)
 

@@ -27,7 +27,7 @@ import numpy as np
 from tankguard.analysis import run_figures
 from tankguard.analysis.guard_verdict import guard_trace, summarise_guard
 from tankguard.analysis.pre_impact_figure import pre_impact_figure, task_names_regions
-from tankguard.analysis.run_data import RunData, read_run
+from tankguard.analysis.run_data import RunData, read_run, row_at
 from tankguard.analysis.run_figures import Array, Series
 from tankguard.analysis.task_verdict import judge_task
 from tankguard.control.energy_budget import plan_content_hash
@@ -60,7 +60,7 @@ def _task_time(run: RunData) -> Array:
     t = run.task_time_s()
     if run.has_guard:
         seqs = run.states["seq"]
-        i = np.clip(np.searchsorted(run.tanks["seq"], seqs), 0, len(run.tanks) - 1)
+        i = row_at(run.tanks["seq"], seqs)
         known = run.tanks["seq"][i] == seqs
         t = np.where(known, run.tanks["task_time"][i] * 1e-9, t)
     return t
@@ -72,7 +72,7 @@ def _commanded(run: RunData) -> Array:
     if len(run.commands):
         seqs = run.commands["seq"]
         order = np.argsort(seqs, kind="stable")
-        i = np.clip(np.searchsorted(seqs[order], run.states["seq"]), 0, len(seqs) - 1)
+        i = row_at(seqs[order], run.states["seq"])
         answered = seqs[order][i] == run.states["seq"]
         tau[answered] = run.commands["tau_d"][order][i][answered]
     return tau

@@ -21,7 +21,7 @@ from typing import Final
 import numpy as np
 from PIL import Image, ImageDraw
 
-from tankguard.analysis.run_data import RunData, read_run
+from tankguard.analysis.run_data import RunData, read_run, row_at
 from tankguard.control.task_schema import Task
 from tankguard.protocol.json_record import JsonRecord
 from tankguard.protocol.robot import NUM_JOINTS
@@ -112,7 +112,7 @@ def render_video(
     camera.distance, camera.azimuth, camera.elevation = _DISTANCE, _AZIMUTH, _ELEVATION
     frames = []
     for frame_t in np.arange(0.0, t[-1], 1.0 / fps):
-        k = min(int(np.searchsorted(t, frame_t)), len(t) - 1)
+        k = int(row_at(t, frame_t))
         _pose(run, k, data, panda)
         mujoco.mj_forward(panda.model, data)
         renderer.update_scene(data, camera=camera)
@@ -131,8 +131,7 @@ def render_video(
 def _tank_row(run: RunData, seq: int) -> int | None:
     if not run.has_guard:
         return None
-    i = int(np.searchsorted(run.tanks["seq"], seq))
-    return min(i, len(run.tanks) - 1)
+    return int(row_at(run.tanks["seq"], seq))
 
 
 def _pose(run: RunData, k: int, data: MjData, panda: PandaModel) -> None:
@@ -142,14 +141,12 @@ def _pose(run: RunData, k: int, data: MjData, panda: PandaModel) -> None:
     qpos[ids.arm_qpos : ids.arm_qpos + NUM_JOINTS] = run.states["q"][k]
     seq = int(run.states["seq"][k])
     if len(run.gripper):
-        g = min(
-            int(np.searchsorted(run.gripper["time"], run.states["time"][k])), len(run.gripper) - 1
-        )
+        g = int(row_at(run.gripper["time"], run.states["time"][k]))
         for address in ids.finger_qpos:
             qpos[address] = float(run.gripper["width"][g]) / 2.0
     world = panda.world
     if world is not None and len(run.world):
-        w = min(int(np.searchsorted(run.world["seq"], seq)), len(run.world) - 1)
+        w = int(row_at(run.world["seq"], seq))
         qpos[world.peg_qpos : world.peg_qpos + 3] = run.world["peg_position"][w]
         qpos[world.peg_qpos + 3 : world.peg_qpos + 7] = run.world["peg_quat_wxyz"][w]
         qpos[world.plate_qpos] = -float(run.world["spring_compression"][w])
