@@ -9,11 +9,13 @@ import signal
 import subprocess
 from pathlib import Path
 
+import numpy as np
 import pytest
 from rosbags.highlevel import AnyReader
 
 from tankguard.analysis.task_verdict import task_verdict
 from tankguard.control.task_loader import default_task
+from tankguard.protocol.messages import RobotMode
 from tankguard.protocol.toml_config import dump_toml
 from tankguard.protocol.transport import free_loopback_endpoint
 from tankguard.services import launcher
@@ -59,6 +61,27 @@ def test_the_baseline_does_the_peg_in_hole_task_through_libfrankas_wire(tmp_path
     assert verdict.task_completed, verdict
     assert not verdict.reflex
     assert verdict.peg_grasped_at_end
+    _assert_the_law_starts_with_the_motion(output)
+
+
+def _assert_the_law_starts_with_the_motion(output: Path) -> None:
+    """The robot's clock runs on while torque control starts (seconds, here): a law timed
+    from the state read before the motion would start far into its task, and pull."""
+    modes: dict[int, int] = {}
+    torques: dict[int, float] = {}
+    with AnyReader([output]) as reader:
+        wanted = [c for c in reader.connections if c.topic.endswith(("panda/state", "command"))]
+        for connection, _, raw in reader.messages(connections=wanted):
+            message = reader.deserialize(raw, connection.msgtype)
+            if connection.topic.endswith("state"):
+                modes[message.seq] = message.robot_mode
+            else:
+                torques[message.seq] = float(np.abs(message.tau_d).max())
+    first_move = min(seq for seq, mode in modes.items() if mode == RobotMode.MOVE)
+    assert first_move > 0  # the bridge shows a state from before the motion
+    assert all(torques[seq] == 0.0 for seq in range(first_move))
+    # At the start pose the task's first half second asks for well under 1 N m.
+    assert max(torques[seq] for seq in range(first_move, first_move + 500)) < 1.0
 
 
 def test_a_robot_that_goes_away_is_a_named_error_of_the_robot_server(tmp_path: Path) -> None:

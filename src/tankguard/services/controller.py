@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Final
 
+import numpy as np
 import zenoh
 
 from tankguard.control.law import ControlLaw, SafetyLaw, TaskLaw
@@ -32,6 +33,7 @@ from tankguard.protocol.messages import (
     TankState,
     TorqueCommand,
 )
+from tankguard.protocol.robot import NUM_JOINTS
 from tankguard.protocol.transport import TransportConfig, TypedPublisher
 from tankguard.protocol.validation import integer, path, reraised, string
 from tankguard.services.errors import ServiceConfigError, ServiceError
@@ -117,7 +119,8 @@ def run_controller(
     poll_us: int = 0,
 ) -> None:
     """The loop: answer every state (on the subscriber declared before the claim, so that the
-    state a new lease gets is not missed) until the runtime stops; poll_us as ControllerConfig."""
+    state a new lease gets is not missed) until the runtime stops; poll_us as ControllerConfig.
+    The law ticks from the robot's first state in MOVE on; before it, a zero torque answers."""
     keys = runtime.keys
     commands = TypedPublisher(
         runtime.session,
@@ -135,6 +138,7 @@ def run_controller(
         _set_collision_behavior(lease, keys, task_law)
     runtime.announce_alive()
     warned_mode: int | None = None
+    moved = False
     while not runtime.stop.is_set():
         sample = _latest(states, poll_us * 1000)
         try:
@@ -150,6 +154,14 @@ def run_controller(
                 flush=True,
             )
         warned_mode = state.robot_mode
+        if not moved and state.robot_mode != RobotMode.MOVE:
+            # A robot that starts torque control on the first command (the fci bridge) shows
+            # states from before the motion, and its clock runs on while the motion starts:
+            # they get a zero torque, and the law's clock starts with the motion's first
+            # state, as a libfranka control callback's does.
+            commands.put(TorqueCommand(seq=state.seq, tau_d=np.zeros(NUM_JOINTS)))
+            continue
+        moved = True
         if task_law is None or gripper is None:
             commands.put(TorqueCommand(seq=state.seq, tau_d=law.tick(state)))
             continue

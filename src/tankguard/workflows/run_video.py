@@ -73,9 +73,7 @@ def _tank_overlay(image: Image.Image, run: RunData, k: int | None, t_s: float) -
         return
     tanks = run.tanks
     draw.text((8, 20), f"tanks: {_MODES[int(tanks['mode'][k])]}", fill=_WHITE)
-    energy, lower, upper = (
-        tanks[f][k].astype(np.float64) for f in ("energy", "lower", "upper")
-    )
+    energy, lower, upper = (tanks[f][k].astype(np.float64) for f in ("energy", "lower", "upper"))
     for j in range(NUM_JOINTS):
         y = 38 + 10 * j
         span = max(float(upper[j] - lower[j]), 1e-9)
