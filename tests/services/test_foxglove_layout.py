@@ -17,7 +17,8 @@ from tankguard.protocol.codec import message_definition
 from tankguard.protocol.robot import Q_START
 from tankguard.recording import read_messages
 from tankguard.services.foxglove_layout import LAYOUT_PATH, layout_json
-from tankguard.services.live_view import events_log_topic, urdf_uri
+from tankguard.services.live_view import events_log_topic, plan_topic, urdf_uri
+from tankguard.services.plan_overlay import OVERLAY_SCHEMA
 from tankguard.sim_robot.config import SimConfig
 from tankguard.workflows.batch import run_in_process
 from tests.support.plans import synthetic_plan
@@ -101,6 +102,9 @@ def test_every_path_is_a_field_of_a_topic_the_stack_publishes(published: dict[st
     for path in paths:
         match = _PATH.match(path)
         assert match, path
+        if match["topic"] == plan_topic("panda"):  # the view's own JSON, from the plan
+            _assert_an_overlay_field(path, match["field"], match["index"])
+            continue
         assert match["topic"] in published, (path, sorted(published))
         fields = _fields(published[match["topic"]])
         assert match["field"] in fields, (path, sorted(fields))
@@ -108,5 +112,15 @@ def test_every_path_is_a_field_of_a_topic_the_stack_publishes(published: dict[st
         if match["index"] is not None:
             assert size is not None, path
             assert int(match["index"]) < size, path
+    assert any(plan_topic("panda") in path for path in paths)
     log = next(p for p in panels if p["panelType"] == "Log")
     assert log["config"] == {"topicToRender": events_log_topic("panda")}
+
+
+def _assert_an_overlay_field(path: str, field: str, index: str | None) -> None:
+    properties = OVERLAY_SCHEMA["properties"]
+    assert isinstance(properties, dict)
+    assert field in properties, (path, sorted(properties))
+    if index is not None:
+        assert properties[field]["type"] == "array", path
+        assert int(index) < properties[field]["maxItems"], path

@@ -21,16 +21,23 @@ import pytest
 import websockets
 from foxglove.messages import LogLevel
 
+from tankguard.control.plan import save_plan
+from tankguard.control.task_loader import default_task
 from tankguard.protocol.codec import decode, schema_text, typename_of
 from tankguard.protocol.description import panda_urdf_path
 from tankguard.protocol.messages import RobotState, SafetyEvent, SafetyEventKind
+from tankguard.protocol.robot import Q_START
+from tankguard.protocol.toml_config import dump_toml
 from tankguard.services.live_view import (
     events_log_topic,
+    plan_topic,
     resolve_asset,
     safety_log,
     transforms_topic,
     urdf_uri,
 )
+from tankguard.services.plan_overlay import OVERLAY_SCHEMA
+from tests.support.plans import synthetic_plan
 from tests.support.stack import stop, tankguard_command
 
 _SUBPROTOCOL = "foxglove.sdk.v1"
@@ -103,14 +110,16 @@ async def _watch(port: int, expected_topics: set[str], assets: list[str]) -> See
 def test_a_foxglove_client_sees_the_running_stack_live(tmp_path: Path) -> None:
     port = _free_port()
     command = tankguard_command(
-        "up", "--ticks", "60000", "--view", str(port), "-o", str(tmp_path / "run.mcap")
-    )
+        "up", "--ticks", "60000", "--view", str(port), "-o", str(tmp_path / "run.mcap"),
+        "--config", str(_monitored_plan(tmp_path)),
+    )  # fmt: skip
     up = subprocess.Popen(command, stderr=subprocess.PIPE, text=True)
     expected = {
         _STATE_TOPIC,
         "tankguard/panda/command",
         transforms_topic("panda"),
         events_log_topic("panda"),
+        plan_topic("panda"),
     }
     mesh = f"package://example-robot-data/{_MESH}"
     outside = "package://example-robot-data/../../../../../etc/hostname"
@@ -143,6 +152,18 @@ def test_a_foxglove_client_sees_the_running_stack_live(tmp_path: Path) -> None:
     links = seen.messages[transforms["id"]]
     assert links
     assert all(b"panda_link7" in m and b"panda_hand_tcp" in m for m in links)
+    # the plan's overlay, as JSON: q* and the command's parts per joint, at the states shown
+    plan = by_topic[plan_topic("panda")]
+    assert plan["encoding"] == "json"
+    assert json.loads(plan["schema"]) == OVERLAY_SCHEMA
+    overlays = [json.loads(payload) for payload in seen.messages[plan["id"]]]
+    assert len(overlays) >= 5
+    assert all(len(o["q_star"]) == len(o["tau_task_free"]) == 7 for o in overlays)
+    # one at each state shown (bar the edges of the client's window)
+    assert len({o["seq"] for o in overlays} & set(seqs)) >= len(overlays) - 2
+    times = [o["task_time"] for o in overlays]
+    assert times == sorted(times)
+    assert all(b"plan_tcp" in m and b"virtual_frame" in m for m in links[-3:])
     # the URDF and a mesh it names are served; a path out of the package is not
     assert seen.assets[0] == (0, panda_urdf_path().read_bytes())
     assert seen.assets[1][0] == 0
@@ -152,6 +173,18 @@ def test_a_foxglove_client_sees_the_running_stack_live(tmp_path: Path) -> None:
     shown = re.search(r"view: shown .*tankguard/panda/state: (\d+) of (\d+)", stderr)
     assert shown is not None, stderr
     assert int(shown[1]) < int(shown[2])
+
+
+def _monitored_plan(directory: Path) -> Path:
+    """A config whose controller plays a small synthetic plan of the shipped task through the
+    tanks, monitoring only (no budget): TankStates, and a plan to overlay."""
+    task = default_task()
+    plan = synthetic_plan(task.duration, task_hash=task.content_hash, centre=Q_START, swing=0.05)
+    save_plan(plan, directory / "plan.npz")
+    settings = directory / "view.toml"
+    tables = {"controller": {"law": "monitor", "plan": str(directory / "plan.npz")}}
+    settings.write_text(dump_toml(tables), encoding="utf-8")
+    return settings
 
 
 def test_an_asset_out_of_the_robots_description_is_refused() -> None:

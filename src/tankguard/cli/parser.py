@@ -258,6 +258,21 @@ def _alive(args: argparse.Namespace) -> int:
     return 0
 
 
+def _overlay_settings(args: argparse.Namespace, view: Mapping[str, object]) -> dict[str, object]:
+    """The plan overlay: on with --plan or --task; unless [view] says, the plan the
+    [controller] table of the same file plays (as `tankguard up --view` runs it)."""
+    if args.plan is not None or args.task is not None:
+        return {"plan_overlay": True}
+    if "plan_overlay" in view:
+        return {}
+    controller = load_table(args.config, "controller")
+    plan_laws = {LawName.PLAN.value, LawName.GUARDED.value, LawName.MONITOR.value}
+    if controller.get("law") not in plan_laws:
+        return {}
+    files = {name: controller[name] for name in ("task", "plan") if name in controller}
+    return {"plan_overlay": True} | files
+
+
 def _view(args: argparse.Namespace) -> int:
     from tankguard.protocol.transport import Role
     from tankguard.services import live_view
@@ -270,13 +285,10 @@ def _view(args: argparse.Namespace) -> int:
         print(f"view: wrote the Foxglove layout {args.write_layout}")
         return 0
 
-    values = _settings(
-        live_view.ViewConfig,
-        args,
-        "view",
-        {"robot_name": args.robot_name, "port": args.port, "rate_hz": args.rate},
-        nested=set(),
-    )
+    flags = {"robot_name": args.robot_name, "port": args.port, "rate_hz": args.rate}
+    flags |= {"task": args.task, "plan": args.plan}
+    values = _settings(live_view.ViewConfig, args, "view", flags, nested=set())
+    values |= _overlay_settings(args, values)
     config = construct(
         live_view.ViewConfig,
         values | {"transport": _transport(args, Role.CLIENT, ServiceRole.MONITOR, None)},
@@ -406,6 +418,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_common(p)
     p.add_argument("--port", type=int, help="the WebSocket's port (default 8765; 0: a free one)")
     p.add_argument("--rate", type=float, help="the most messages a second a topic is shown at")
+    p.add_argument("--plan", type=Path, help="overlay this plan (q*, the command's parts)")
+    p.add_argument("--task", type=Path, help="the plan's task file (default: the shipped task)")
     p.add_argument(
         "--write-layout", type=Path, metavar="FILE", help="write the Foxglove layout and exit"
     )

@@ -2,7 +2,8 @@
 layout classes (so every panel and setting it names is one Foxglove's SDK knows).
 
 Four columns: the robot in 3D (the URDF from the live view's assets, posed by its transforms);
-the tanks' energies and, below, their bounds; the measured q and the commanded torque; the
+the tanks' energies and, below, their bounds; the measured q against the plan's q*, the
+commanded torque, and its task-based, task-free and reaction parts (the view's plan overlay); the
 robot's contact and collision flags and its mode, and the safety events as a log. A topic is
 named as the stack publishes it (keys under tankguard/<name>/, and the live view's own), in
 Foxglove's message-path syntax with the topic quoted, as a topic without a leading slash must be.
@@ -17,7 +18,7 @@ import foxglove.layouts as fl
 
 from tankguard.protocol.keys import DEFAULT_ROBOT_NAME, RobotKeys
 from tankguard.protocol.robot import NUM_JOINTS
-from tankguard.services.live_view import WORLD_FRAME, events_log_topic, urdf_uri
+from tankguard.services.live_view import WORLD_FRAME, events_log_topic, plan_topic, urdf_uri
 
 __all__ = ["LAYOUT_PATH", "layout_json", "tankguard_layout"]
 
@@ -29,16 +30,20 @@ def _path(topic: str, field: str) -> str:
     return f'"{topic}".{field}'
 
 
-def _joint_plot(title: str, topic: str, fields: tuple[str, ...]) -> fl.PlotPanel:
-    """One series per joint and field, a joint's series in its own colour."""
+_STYLES: Final = ("solid", "dashed", "dotted")
+
+
+def _joint_plot(title: str, *sources: tuple[str, str]) -> fl.PlotPanel:
+    """One series per joint and (topic, field), a joint's series in its own colour, each
+    source in its own line style."""
     series = [
         fl.PlotSeries(
             value=_path(topic, f"{field}[{j}]"),
             label=f"{field} {j + 1}",
             color=_COLORS[j],
-            line_style="dashed" if k else "solid",
+            line_style=_STYLES[k],
         )
-        for k, field in enumerate(fields)
+        for k, (topic, field) in enumerate(sources)
         for j in range(NUM_JOINTS)
     ]
     return fl.PlotPanel(title=title, config=fl.PlotConfig(paths=series))
@@ -95,18 +100,25 @@ def _column(*panels: fl.BasePanel) -> fl.SplitContainer:
 def tankguard_layout(robot_name: str = DEFAULT_ROBOT_NAME) -> fl.Layout:
     """The layout for the robot called robot_name."""
     keys = RobotKeys(robot_name)
+    plan = plan_topic(robot_name)
     log = fl.LogPanel(
         title="safety events", config=fl.LogConfig(topic_to_render=events_log_topic(robot_name))
     )
     columns: list[fl.BasePanel | fl.SplitContainer] = [
         _scene(),
         _column(
-            _joint_plot("tank energy [J]", keys.tank_state, ("energy",)),
-            _joint_plot("tank bounds [J]", keys.tank_state, ("lower", "upper")),
+            _joint_plot("tank energy [J]", (keys.tank_state, "energy")),
+            _joint_plot("tank bounds [J]", (keys.tank_state, "lower"), (keys.tank_state, "upper")),
         ),
         _column(
-            _joint_plot("q measured [rad]", keys.state, ("q",)),
-            _joint_plot("commanded torque tau_d [N m]", keys.command, ("tau_d",)),
+            _joint_plot("q measured, q* dashed [rad]", (keys.state, "q"), (plan, "q_star")),
+            _joint_plot("commanded torque tau_d [N m]", (keys.command, "tau_d")),
+            _joint_plot(
+                "tau_TB, tau_TF dashed, the reaction dotted [N m]",
+                (plan, "tau_task_based"),
+                (plan, "tau_task_free"),
+                (plan, "tau_reaction"),
+            ),
         ),
         _column(_flags(keys), log),
     ]

@@ -36,13 +36,28 @@ from foxglove.messages import (
     Vector3,
 )
 
+from tankguard.control.laws import LawFiles
+from tankguard.control.plan import Plan
+from tankguard.control.task_schema import Task
 from tankguard.protocol.codec import decode, typename_of
 from tankguard.protocol.description import panda_description_dir, panda_urdf_path
 from tankguard.protocol.keys import ALL, DEFAULT_ROBOT_NAME
-from tankguard.protocol.messages import GripperState, RobotState, SafetyEvent, SafetyEventKind
-from tankguard.protocol.robot import ARM_JOINT_NAMES, FINGER_JOINT_NAMES, HAND_MAX_WIDTH, Vector
+from tankguard.protocol.messages import (
+    GripperState,
+    RobotState,
+    SafetyEvent,
+    SafetyEventKind,
+    TankState,
+)
+from tankguard.protocol.robot import (
+    ARM_JOINT_NAMES,
+    FINGER_JOINT_NAMES,
+    HAND_MAX_WIDTH,
+    TCP_FRAME,
+    Vector,
+)
 from tankguard.protocol.transport import TransportConfig
-from tankguard.protocol.validation import number, reraised, string
+from tankguard.protocol.validation import boolean, number, path, reraised, string
 from tankguard.recording import (
     MESSAGE_ENCODING,
     SCHEMA_ENCODING,
@@ -50,6 +65,7 @@ from tankguard.recording import (
     tankguard_schemas,
 )
 from tankguard.services.errors import ServiceConfigError
+from tankguard.services.plan_overlay import OVERLAY_SCHEMA, PlanOverlay
 from tankguard.services.recorder import run_recorder
 from tankguard.services.runtime import ServiceRuntime
 
@@ -61,6 +77,7 @@ __all__ = [
     "ViewConfig",
     "events_log_topic",
     "main",
+    "plan_topic",
     "resolve_asset",
     "safety_log",
     "transforms_topic",
@@ -75,6 +92,9 @@ DESCRIPTION_PACKAGE: Final = "example-robot-data"
 _STATE: Final = typename_of(RobotState)
 _GRIPPER: Final = typename_of(GripperState)
 _EVENT: Final = typename_of(SafetyEvent)
+_TANKS: Final = typename_of(TankState)
+PLAN_TCP_FRAME: Final = "plan_tcp"  # the TCP where the plan has it (at q*)
+VIRTUAL_FRAME: Final = "virtual_frame"  # where the plan's Cartesian spring pulls
 _EVENT_LEVEL: Final = {
     SafetyEventKind.STARTED: LogLevel.Info,
     SafetyEventKind.COLLISION_DETECTED: LogLevel.Error,
@@ -97,6 +117,11 @@ def urdf_uri() -> str:
 def transforms_topic(robot_name: str) -> str:
     """The topic of the links' transforms (the view's own, never on zenoh)."""
     return f"tankguard/{robot_name}/view/transforms"
+
+
+def plan_topic(robot_name: str) -> str:
+    """The topic of the plan's overlay, q* and the command's parts (the view's own)."""
+    return f"tankguard/{robot_name}/view/plan"
 
 
 def events_log_topic(robot_name: str) -> str:
@@ -133,13 +158,18 @@ def resolve_asset(uri: str) -> bytes | None:
 @dataclass(frozen=True)
 class ViewConfig:
     """host, port: the WebSocket server's (loopback by default; 0: a free port); rate_hz: the
-    most messages a second a topic is shown at; key: what to show."""
+    most messages a second a topic is shown at; key: what to show. plan_overlay: also show
+    the plan the controller plays (plan_overlay module) from the files task and plan name
+    (None: the shipped task, the task's plan in the plan cache)."""
 
     robot_name: str = DEFAULT_ROBOT_NAME
     host: str = "127.0.0.1"
     port: int = 8765
     rate_hz: float = 50.0
     key: str = ALL
+    plan_overlay: bool = False
+    task: Path | None = None
+    plan: Path | None = None
     transport: TransportConfig = field(default_factory=TransportConfig)
 
     def __post_init__(self) -> None:
@@ -147,8 +177,21 @@ class ViewConfig:
             string("view.robot_name", self.robot_name)
             string("view.host", self.host)
             number("view.rate_hz", self.rate_hz, minimum=0.1, maximum=1000.0)
+            boolean("view.plan_overlay", self.plan_overlay)
+            for name in ("task", "plan"):
+                if getattr(self, name) is not None:
+                    object.__setattr__(self, name, path(f"view.{name}", getattr(self, name)))
         if not 0 <= self.port <= 65535:
             raise ServiceConfigError(f"view.port must be in 0..65535, got {self.port}")
+
+    def overlaid_plan(self) -> tuple[Plan, Task] | None:
+        """The plan to overlay and its task (None without plan_overlay); LawSetupError or
+        the plan's and the task's own errors when they cannot be loaded."""
+        if not self.plan_overlay:
+            return None
+        files = LawFiles(task=self.task, plan=self.plan)
+        task = files.task_of()
+        return files.plan_of(task), task
 
 
 class LinkTransforms:
@@ -167,19 +210,33 @@ class LinkTransforms:
             for i, frame in enumerate(self._model.frames)
             if frame.type == pin.FrameType.BODY
         ]
+        self._tcp = self._model.getFrameId(TCP_FRAME)
+        self._tcp_data = self._model.createData()
         self.width = HAND_MAX_WIDTH
 
-    def at(self, q: Vector, time_ns: int) -> FrameTransforms:
-        """The links' transforms at the arm's q [rad], stamped time_ns."""
+    def tcp(self, q: Vector) -> Vector:
+        """The TCP's 4x4 pose at the arm's q [rad] (the hand's width does not move it)."""
+        q_full = pin.neutral(self._model)
+        q_full[self._arm] = q
+        pin.framesForwardKinematics(self._model, self._tcp_data, q_full)
+        pose: Vector = self._tcp_data.oMf[self._tcp].homogeneous
+        return pose
+
+    def at(
+        self, q: Vector, time_ns: int, extra: dict[str, Vector] | None = None
+    ) -> FrameTransforms:
+        """The links' transforms at the arm's q [rad], stamped time_ns; extra: more frames in
+        the world frame, by name, as 4x4 poses."""
         self._q[self._arm] = q
         self._q[self._fingers] = self.width / 2.0
         pin.framesForwardKinematics(self._model, self._data, self._q)
         stamp = Timestamp(sec=time_ns // 1_000_000_000, nsec=time_ns % 1_000_000_000)
+        poses = [(name, self._data.oMf[index].homogeneous) for index, name in self._links]
+        poses += list((extra or {}).items())
         transforms = []
-        for index, name in self._links:
-            placement = self._data.oMf[index]
-            p = placement.translation
-            x, y, z, w = pin.Quaternion(placement.rotation).coeffs()
+        for name, pose in poses:
+            p = pose[:3, 3]
+            x, y, z, w = pin.Quaternion(pose[:3, :3]).coeffs()
             transforms.append(
                 FrameTransform(
                     timestamp=stamp,
@@ -194,9 +251,17 @@ class LinkTransforms:
 
 class FoxgloveSink:
     """A RecordingSink that shows instead of writing: each topic on its Foxglove channel,
-    thinned to rate_hz, and the links' transforms from the states shown."""
+    thinned to rate_hz, and the links' transforms from the states shown; with the plan the
+    controller plays (and its task), the plan's overlay at those states (plan_topic) and its
+    frames in the transforms."""
 
-    def __init__(self, context: foxglove.Context, robot_name: str, rate_hz: float) -> None:
+    def __init__(
+        self,
+        context: foxglove.Context,
+        robot_name: str,
+        rate_hz: float,
+        plan: tuple[Plan, Task] | None = None,
+    ) -> None:
         self._context = context
         self._period_ns = round(1e9 / rate_hz)
         self._channels: dict[tuple[str, str], foxglove.Channel] = {}
@@ -205,6 +270,10 @@ class FoxgloveSink:
         self._links = LinkTransforms()
         self._transforms = FrameTransformsChannel(transforms_topic(robot_name), context=context)
         self._events = LogChannel(events_log_topic(robot_name), context=context)
+        self._overlay = None if plan is None else PlanOverlay(*plan, self._links.tcp)
+        self._plan = foxglove.Channel(
+            plan_topic(robot_name), schema=OVERLAY_SCHEMA, context=context
+        )
         self.shown: dict[str, int] = {}
         self.thinned: dict[str, int] = {}
 
@@ -244,11 +313,21 @@ class FoxgloveSink:
         self._last_ns[key] = now
         channel.log(bytes(payload), log_time=log_time_ns)
         self.shown[topic] = self.shown.get(topic, 0) + 1
-        if typename == _STATE:
-            state = decode(bytes(payload), RobotState)
-            self._transforms.log(
-                self._links.at(np.asarray(state.q), log_time_ns), log_time=log_time_ns
-            )
+        if typename == _TANKS and self._overlay is not None:
+            self._overlay.tanks(decode(bytes(payload), TankState))
+        elif typename == _STATE:
+            self._show_state(decode(bytes(payload), RobotState), log_time_ns)
+
+    def _show_state(self, state: RobotState, log_time_ns: int) -> None:
+        """The links' transforms at a shown state, and the plan's overlay once it has a clock."""
+        overlay = None if self._overlay is None else self._overlay.sample(state)
+        extra: dict[str, Vector] = {}
+        if overlay is not None and self._plan is not None:
+            sample, frames = overlay
+            self._plan.log(dict(sample), log_time=log_time_ns)
+            extra = {PLAN_TCP_FRAME: frames.tcp_plan, VIRTUAL_FRAME: frames.virtual}
+        transforms = self._links.at(np.asarray(state.q), log_time_ns, extra)
+        self._transforms.log(transforms, log_time=log_time_ns)
 
     def flush_if_due(self, now_ns: int | None = None) -> bool:
         """Nothing waits: every message shown is sent as it comes."""
@@ -257,6 +336,7 @@ class FoxgloveSink:
 
 def main(config: ViewConfig) -> int:
     """Serve the live view until SIGINT/SIGTERM."""
+    overlaid = config.overlaid_plan()  # before listening: a missing plan is told at once
     context = foxglove.Context()
     server = foxglove.start_server(
         name=f"tankguard {config.robot_name}",
@@ -265,13 +345,14 @@ def main(config: ViewConfig) -> int:
         context=context,
         asset_handler=resolve_asset,
     )
+    overlay = "" if overlaid is None else f"; the plan of task {overlaid[1].name!r} overlaid"
     print(
         f"{SERVICE}: Foxglove's WebSocket on ws://{config.host}:{server.port} "
-        f"(topics thinned to {config.rate_hz:g} Hz; URDF {urdf_uri()})",
+        f"(topics thinned to {config.rate_hz:g} Hz; URDF {urdf_uri()}{overlay})",
         file=sys.stderr,
         flush=True,
     )
-    sink = FoxgloveSink(context, config.robot_name, config.rate_hz)
+    sink = FoxgloveSink(context, config.robot_name, config.rate_hz, overlaid)
     try:
         with ServiceRuntime(SERVICE, config.robot_name, config.transport) as runtime:
             code = runtime.run(lambda: run_recorder(runtime, sink, config.key))
