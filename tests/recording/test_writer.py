@@ -17,6 +17,7 @@ from tankguard.recording import (
     DEFAULT_FLUSH_INTERVAL_NS,
     DURABILITY_NS,
     MessageRejectedError,
+    MissingDataError,
     OutputExistsError,
     RecordingConfigError,
     RecordingSink,
@@ -25,6 +26,7 @@ from tankguard.recording import (
     WriterStateError,
     count_messages,
     read_messages,
+    recording_time_range,
     recover,
 )
 from tankguard.recording import McapWriter as Writer
@@ -275,3 +277,23 @@ def test_size_limit_closes_chunks_when_the_clock_stands_still(tmp_path: Path) ->
     assert len(summary.chunk_indexes) >= 5
     for index in summary.chunk_indexes:
         assert index.uncompressed_size < 64 * 1024 + 2 * 1024
+
+
+def test_a_read_may_start_at_a_log_time_and_a_file_tells_its_span(recording: Recording) -> None:
+    middle = START_NS + (recording.ticks // 2) * TICK_NS
+    later = list(read_messages(recording.path, start_ns=middle))
+    expected = sorted(w.log_time_ns for w in recording.written if w.log_time_ns >= middle)
+    assert [m.log_time_ns for m in later] == expected  # across chunks: the index skips
+    first, last = (
+        min(w.log_time_ns for w in recording.written),
+        max(w.log_time_ns for w in recording.written),
+    )
+    assert recording_time_range(recording.path) == (first, last)
+
+
+def test_a_file_without_messages_has_no_span(tmp_path: Path) -> None:
+    path = tmp_path / "empty.mcap"
+    with Writer(path):
+        pass
+    with pytest.raises(MissingDataError, match="holds no message"):
+        recording_time_range(path)

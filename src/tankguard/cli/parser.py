@@ -325,8 +325,13 @@ def _fci_server(args: argparse.Namespace) -> int:
 def _replay(args: argparse.Namespace) -> int:
     from tankguard.protocol.transport import Role
     from tankguard.services import replay
+    from tankguard.services.errors import ServiceConfigError
 
     rate = 0.0 if args.as_fast_as_possible else args.rate
+    if args.view is not None:
+        return _replay_in_view(args, rate)
+    if args.plan is not None or args.task is not None:
+        raise ServiceConfigError("replay: --plan and --task overlay a plan in the view: add --view")
     config = replay.ReplayConfig(
         recording=args.file,
         robot_name=args.robot_name or DEFAULT_ROBOT_NAME,
@@ -338,6 +343,18 @@ def _replay(args: argparse.Namespace) -> int:
         ),
     )
     return replay.main(config)
+
+
+def _replay_in_view(args: argparse.Namespace, rate: float) -> int:
+    """The recording in the live view, scrubbed from Foxglove (services.view_playback)."""
+    from tankguard.services import live_view, view_playback
+
+    flags = {"robot_name": args.robot_name, "port": args.view, "task": args.task}
+    flags |= {"plan": args.plan, "plan_overlay": args.plan is not None or args.task is not None}
+    values = _settings(live_view.ViewConfig, args, "view", flags, nested=set())
+    view = construct(live_view.ViewConfig, values)
+    config = view_playback.PlaybackConfig(recording=args.file, speed=rate, view=view)
+    return view_playback.main(config)
 
 
 def _up_endpoint(args: argparse.Namespace) -> str:
@@ -431,6 +448,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--rate", type=float, default=1.0, help="speed-up (1: real time, 0: no wait)")
     p.add_argument("--as-fast-as-possible", action="store_true", help="no waiting (as --rate 0)")
     p.add_argument("--await", dest="await_", help="services to wait for, comma-separated")
+    p.add_argument(
+        "--view",
+        type=int,
+        nargs="?",
+        const=8765,
+        metavar="PORT",
+        help="into Foxglove's view on this port (default 8765) instead, scrubbed from its bar",
+    )
+    p.add_argument("--plan", type=Path, help="with --view: overlay this plan")
+    p.add_argument("--task", type=Path, help="with --view: the plan's task file")
     p.set_defaults(run=_replay)
 
     p = sub.add_parser(

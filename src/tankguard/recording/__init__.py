@@ -26,7 +26,12 @@ from tankguard.recording.profile import (
     SCHEMA_ENCODING,
     Compression,
 )
-from tankguard.recording.reader import RecordedMessage, count_messages, read_messages
+from tankguard.recording.reader import (
+    RecordedMessage,
+    count_messages,
+    read_messages,
+    recording_time_range,
+)
 from tankguard.recording.recover import Damage, RecoveryReport, recover
 from tankguard.recording.sink import RecordingSink
 from tankguard.recording.writer import (
@@ -64,6 +69,7 @@ __all__ = [
     "WriterStateError",
     "count_messages",
     "read_messages",
+    "recording_time_range",
     "recover",
     "tankguard_schemas",
 ]

@@ -17,10 +17,22 @@ import zstandard
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
 
-from tankguard.recording.errors import DamagedFileError, EmptyFileError, NotMcapError
+from tankguard.recording.errors import (
+    DamagedFileError,
+    EmptyFileError,
+    MissingDataError,
+    NotMcapError,
+)
 from tankguard.recording.profile import MAGIC
 
-__all__ = ["MCAP_READ_ERRORS", "RecordedMessage", "count_messages", "open_checked", "read_messages"]
+__all__ = [
+    "MCAP_READ_ERRORS",
+    "RecordedMessage",
+    "count_messages",
+    "open_checked",
+    "read_messages",
+    "recording_time_range",
+]
 
 # What mcap's reader raises on bytes it cannot make sense of: its own errors, CRC mismatches
 # and bad UTF-8 (ValueError), short fields (struct.error), unknown channel ids (KeyError),
@@ -78,26 +90,32 @@ def open_checked(path: Path) -> IO[bytes]:
 
 
 def read_messages(
-    path: str | os.PathLike[str], topics: Collection[str] | None = None
+    path: str | os.PathLike[str],
+    topics: Collection[str] | None = None,
+    *,
+    start_ns: int | None = None,
 ) -> Iterator[RecordedMessage]:
     """Iterate the messages of a complete MCAP file in log-time order (file order on ties).
 
-    topics: only these topics; default: all.
+    topics: only these topics; default: all. start_ns: only from this log time on (the
+    file's index skips the chunks before it).
     Raises EmptyFileError / NotMcapError / DamagedFileError (a missing end) at once, and
     DamagedFileError during the iteration where the file stops making sense.
     """
     source = Path(path)
     # Checked eagerly, so a wrong file fails at the call, not at the first next().
     open_checked(source).close()
-    return _iterate(source, None if topics is None else list(topics))
+    return _iterate(source, None if topics is None else list(topics), start_ns)
 
 
-def _iterate(source: Path, topics: list[str] | None) -> Iterator[RecordedMessage]:
+def _iterate(
+    source: Path, topics: list[str] | None, start_ns: int | None
+) -> Iterator[RecordedMessage]:
     with open_checked(source) as stream:
         reader = make_reader(stream, validate_crcs=True)
         try:
             for schema, channel, message in reader.iter_messages(
-                topics=topics, log_time_order=True
+                topics=topics, starting_at=start_ns, log_time_order=True
             ):
                 yield RecordedMessage(
                     channel.topic,
@@ -107,6 +125,25 @@ def _iterate(source: Path, topics: list[str] | None) -> Iterator[RecordedMessage
                 )
         except MCAP_READ_ERRORS as exc:
             raise DamagedFileError(f"{source} is damaged: {exc}; recover() it") from exc
+
+
+def recording_time_range(path: str | os.PathLike[str]) -> tuple[int, int]:
+    """The first and the last message's log time [ns] of a complete MCAP file (from its
+    statistics, else by reading); MissingDataError when it holds no message."""
+    source = Path(path)
+    with open_checked(source) as stream:
+        reader = make_reader(stream, validate_crcs=True)
+        try:
+            summary = reader.get_summary()
+        except MCAP_READ_ERRORS as exc:
+            raise DamagedFileError(f"{source} is damaged: {exc}; recover() it") from exc
+    statistics = None if summary is None else summary.statistics
+    if statistics is not None and statistics.message_count > 0:
+        return statistics.message_start_time, statistics.message_end_time
+    times = [message.log_time_ns for message in read_messages(source)]
+    if not times:
+        raise MissingDataError(f"{source} holds no message")
+    return min(times), max(times)
 
 
 def count_messages(path: str | os.PathLike[str]) -> dict[str, int]:
