@@ -17,7 +17,7 @@ from tankguard.protocol.codec import message_definition
 from tankguard.protocol.robot import Q_START
 from tankguard.recording import read_messages
 from tankguard.services.foxglove_layout import LAYOUT_PATH, layout_json
-from tankguard.services.live_view import events_log_topic, plan_topic, urdf_uri
+from tankguard.services.live_view import events_log_topic, human_topic, plan_topic, urdf_uri
 from tankguard.services.plan_overlay import OVERLAY_SCHEMA
 from tankguard.sim_robot.config import SimConfig
 from tankguard.workflows.batch import run_in_process
@@ -93,6 +93,7 @@ def test_every_panel_is_a_known_one_and_the_robot_comes_from_the_views_assets() 
         urdf_uri(),
     )
     assert urdf["controlMode"] == "transforms"
+    assert config["topics"] == {human_topic("panda"): {"visible": True}}  # the view's own
 
 
 def test_every_path_is_a_field_of_a_topic_the_stack_publishes(published: dict[str, str]) -> None:

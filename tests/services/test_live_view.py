@@ -30,6 +30,7 @@ from tankguard.protocol.robot import Q_START
 from tankguard.protocol.toml_config import dump_toml
 from tankguard.services.live_view import (
     events_log_topic,
+    human_topic,
     plan_topic,
     resolve_asset,
     safety_log,
@@ -37,6 +38,8 @@ from tankguard.services.live_view import (
     urdf_uri,
 )
 from tankguard.services.plan_overlay import OVERLAY_SCHEMA
+from tankguard.sim_robot.config import SimConfig
+from tankguard.sim_robot.human import HumanContact
 from tests.support.plans import synthetic_plan
 from tests.support.stack import stop, tankguard_command
 
@@ -120,6 +123,7 @@ def test_a_foxglove_client_sees_the_running_stack_live(tmp_path: Path) -> None:
         transforms_topic("panda"),
         events_log_topic("panda"),
         plan_topic("panda"),
+        human_topic("panda"),
     }
     mesh = f"package://example-robot-data/{_MESH}"
     outside = "package://example-robot-data/../../../../../etc/hostname"
@@ -164,6 +168,10 @@ def test_a_foxglove_client_sees_the_running_stack_live(tmp_path: Path) -> None:
     times = [o["task_time"] for o in overlays]
     assert times == sorted(times)
     assert all(b"plan_tcp" in m and b"virtual_frame" in m for m in links[-3:])
+    # the hand, as scene entities, once it is in the scene (appearing at 0.3 s)
+    human = by_topic[human_topic("panda")]
+    assert human["schemaName"] == "foxglove.SceneUpdate"
+    assert any(b"world" in m for m in seen.messages[human["id"]])
     # the URDF and a mesh it names are served; a path out of the package is not
     assert seen.assets[0] == (0, panda_urdf_path().read_bytes())
     assert seen.assets[1][0] == 0
@@ -177,12 +185,18 @@ def test_a_foxglove_client_sees_the_running_stack_live(tmp_path: Path) -> None:
 
 def _monitored_plan(directory: Path) -> Path:
     """A config whose controller plays a small synthetic plan of the shipped task through the
-    tanks, monitoring only (no budget): TankStates, and a plan to overlay."""
+    tanks, monitoring only (no budget): TankStates, and a plan to overlay; and a human's hand
+    in the sim."""
     task = default_task()
     plan = synthetic_plan(task.duration, task_hash=task.content_hash, centre=Q_START, swing=0.05)
     save_plan(plan, directory / "plan.npz")
     settings = directory / "view.toml"
-    tables = {"controller": {"law": "monitor", "plan": str(directory / "plan.npz")}}
+    # A hand standing out of the arm's reach: the sim's human truth, drawn in the scene.
+    hand = HumanContact("hand", (0.0, 0.7, 0.3), (0.0, -1.0, 0.0), 0.3, 0.3, constrained=True)
+    tables = {
+        "controller": {"law": "monitor", "plan": str(directory / "plan.npz")},
+        "robot_server.sim": SimConfig(human=hand).to_mapping(),
+    }
     settings.write_text(dump_toml(tables), encoding="utf-8")
     return settings
 

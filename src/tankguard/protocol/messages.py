@@ -240,6 +240,8 @@ class SimHumanTruth:
 
     seq: int
     time: int
+    position: Vector
+    radius: float
     in_contact: bool
     onset_time: int
     contact_force: Vector

@@ -1,7 +1,8 @@
 """The Foxglove layout shipped as docs/foxglove/tankguard.json, built with foxglove-sdk's typed
 layout classes (so every panel and setting it names is one Foxglove's SDK knows).
 
-Four columns: the robot in 3D (the URDF from the live view's assets, posed by its transforms);
+Four columns: the robot in 3D (the URDF from the live view's assets, posed by its transforms),
+with the plan's frames and the sim's human;
 the tanks' energies and, below, their bounds; the measured q against the plan's q*, the
 commanded torque, and its task-based, task-free and reaction parts (the view's plan overlay); the
 robot's contact and collision flags and its mode, and the safety events as a log. A topic is
@@ -18,7 +19,13 @@ import foxglove.layouts as fl
 
 from tankguard.protocol.keys import DEFAULT_ROBOT_NAME, RobotKeys
 from tankguard.protocol.robot import NUM_JOINTS
-from tankguard.services.live_view import WORLD_FRAME, events_log_topic, plan_topic, urdf_uri
+from tankguard.services.live_view import (
+    WORLD_FRAME,
+    events_log_topic,
+    human_topic,
+    plan_topic,
+    urdf_uri,
+)
 
 __all__ = ["LAYOUT_PATH", "layout_json", "tankguard_layout"]
 
@@ -72,13 +79,15 @@ def _flags(keys: RobotKeys) -> fl.StateTransitionsPanel:
     )
 
 
-def _scene() -> fl.ThreeDeePanel:
+def _scene(robot_name: str) -> fl.ThreeDeePanel:
     """The URDF posed by the transforms (live_view.transforms_topic), which Foxglove takes in
-    without a setting of their own."""
+    without a setting of their own; the frames among them the plan's TCP and its virtual frame
+    (plan_overlay); the sim's human body part and its force (live_view.human_topic)."""
     return fl.ThreeDeePanel(
-        title="the Panda",
+        title="the Panda, the plan's frames and the human",
         config=fl.ThreeDeeConfig(
             follow_tf=WORLD_FRAME,
+            topics={human_topic(robot_name): fl.BaseRendererSceneUpdateTopicSettings(visible=True)},
             layers={
                 "grid": fl.BaseRendererGridLayerSettings(layer_id="foxglove.Grid"),
                 "panda": fl.BaseRendererUrdfLayerSettings(
@@ -105,7 +114,7 @@ def tankguard_layout(robot_name: str = DEFAULT_ROBOT_NAME) -> fl.Layout:
         title="safety events", config=fl.LogConfig(topic_to_render=events_log_topic(robot_name))
     )
     columns: list[fl.BasePanel | fl.SplitContainer] = [
-        _scene(),
+        _scene(robot_name),
         _column(
             _joint_plot("tank energy [J]", (keys.tank_state, "energy")),
             _joint_plot("tank bounds [J]", (keys.tank_state, "lower"), (keys.tank_state, "upper")),

@@ -10,8 +10,10 @@ thinned to 50) pass as they come. Beside them, what the 3D panel needs to draw t
 transforms of every link of the URDF in the `world` frame (FrameTransforms, from the thinned
 RobotStates and the hand's last width, by pinocchio on the same URDF), each safety event as a
 line of Foxglove's log (foxglove.Log: what happened, on which joints, at which task time), and
-the URDF and its meshes served as `package://` assets (the shipped layout,
-docs/foxglove/tankguard.json, services.foxglove_layout, loads the URDF from there).
+the sim's human body part and the force on it as scene entities (services.human_scene), the
+plan's overlay (services.plan_overlay) when given the plan, and the URDF and its meshes served
+as `package://` assets (the shipped layout, docs/foxglove/tankguard.json,
+services.foxglove_layout, loads the URDF from there).
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ from typing import Final
 import foxglove
 import numpy as np
 import pinocchio as pin
-from foxglove.channels import FrameTransformsChannel, LogChannel
+from foxglove.channels import FrameTransformsChannel, LogChannel, SceneUpdateChannel
 from foxglove.messages import (
     FrameTransform,
     FrameTransforms,
@@ -47,6 +49,7 @@ from tankguard.protocol.messages import (
     RobotState,
     SafetyEvent,
     SafetyEventKind,
+    SimHumanTruth,
     TankState,
 )
 from tankguard.protocol.robot import (
@@ -65,6 +68,7 @@ from tankguard.recording import (
     tankguard_schemas,
 )
 from tankguard.services.errors import ServiceConfigError
+from tankguard.services.human_scene import human_scene
 from tankguard.services.plan_overlay import OVERLAY_SCHEMA, PlanOverlay
 from tankguard.services.recorder import run_recorder
 from tankguard.services.runtime import ServiceRuntime
@@ -76,6 +80,7 @@ __all__ = [
     "LinkTransforms",
     "ViewConfig",
     "events_log_topic",
+    "human_topic",
     "main",
     "plan_topic",
     "resolve_asset",
@@ -93,6 +98,7 @@ _STATE: Final = typename_of(RobotState)
 _GRIPPER: Final = typename_of(GripperState)
 _EVENT: Final = typename_of(SafetyEvent)
 _TANKS: Final = typename_of(TankState)
+_HUMAN: Final = typename_of(SimHumanTruth)
 PLAN_TCP_FRAME: Final = "plan_tcp"  # the TCP where the plan has it (at q*)
 VIRTUAL_FRAME: Final = "virtual_frame"  # where the plan's Cartesian spring pulls
 _EVENT_LEVEL: Final = {
@@ -117,6 +123,11 @@ def urdf_uri() -> str:
 def transforms_topic(robot_name: str) -> str:
     """The topic of the links' transforms (the view's own, never on zenoh)."""
     return f"tankguard/{robot_name}/view/transforms"
+
+
+def human_topic(robot_name: str) -> str:
+    """The topic of the sim's human body part as scene entities (the view's own)."""
+    return f"tankguard/{robot_name}/view/human"
 
 
 def plan_topic(robot_name: str) -> str:
@@ -270,6 +281,7 @@ class FoxgloveSink:
         self._links = LinkTransforms()
         self._transforms = FrameTransformsChannel(transforms_topic(robot_name), context=context)
         self._events = LogChannel(events_log_topic(robot_name), context=context)
+        self._human = SceneUpdateChannel(human_topic(robot_name), context=context)
         self._overlay = None if plan is None else PlanOverlay(*plan, self._links.tcp)
         self._plan = foxglove.Channel(
             plan_topic(robot_name), schema=OVERLAY_SCHEMA, context=context
@@ -317,6 +329,9 @@ class FoxgloveSink:
             self._overlay.tanks(decode(bytes(payload), TankState))
         elif typename == _STATE:
             self._show_state(decode(bytes(payload), RobotState), log_time_ns)
+        elif typename == _HUMAN:
+            scene = human_scene(decode(bytes(payload), SimHumanTruth), WORLD_FRAME)
+            self._human.log(scene, log_time=log_time_ns)
 
     def _show_state(self, state: RobotState, log_time_ns: int) -> None:
         """The links' transforms at a shown state, and the plan's overlay once it has a clock."""

@@ -260,6 +260,8 @@ class HumanDriver:
         return SimHumanTruth(
             seq=seq,
             time=time,
+            position=data.xpos[ids.pad_body].copy(),
+            radius=HUMAN_PAD_RADIUS,
             in_contact=touching,
             onset_time=self._onset,
             contact_force=force.copy(),

@@ -2,6 +2,8 @@
 # never reads it.
 uint64 seq                  # the RobotState tick it belongs to
 int64 time                  # [ns]
+float64[3] position         # [m] the body part's contact pad's centre, base frame
+float64 radius              # [m] the pad's (a sphere)
 bool in_contact             # anything (robot or held object) touches the body part
 int64 onset_time            # [ns] the first tick of contact; -1 before any contact
 float64[3] contact_force    # [N] the force on the body part, base frame
