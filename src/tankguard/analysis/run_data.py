@@ -19,6 +19,7 @@ import numpy.typing as npt
 from tankguard.protocol.codec import decode, typename_of
 from tankguard.protocol.messages import (
     GripperState,
+    RobotMode,
     RobotState,
     SafetyEvent,
     SimWorldTruth,
@@ -67,9 +68,13 @@ class RunData:
         return len(self.tanks) > 0
 
     def task_time_s(self) -> npt.NDArray[np.float64]:
-        """Each state's task time [s]: from its first state, as the task laws count it."""
-        times = self.states["time"]
-        elapsed: npt.NDArray[np.float64] = (times - times[0]) * 1e-9
+        """Each state's task time [s]: from the first state of the motion (the first in MOVE;
+        the first state if none), as the controller starts its law's clock (a state from
+        before the motion has a negative time)."""
+        times = self.states["time"].astype(np.int64)
+        moving = np.flatnonzero(self.states["robot_mode"] == RobotMode.MOVE)
+        start = times[moving[0]] if len(moving) else times[0]
+        elapsed: npt.NDArray[np.float64] = (times - start) * 1e-9
         return elapsed
 
 

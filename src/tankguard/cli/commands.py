@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
 from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, TypeVar
@@ -15,9 +16,11 @@ from typing import TYPE_CHECKING, TypeVar
 from tankguard.cli.output import print_figures
 
 if TYPE_CHECKING:
+    from tankguard.control.feedforward_learning import LearningLaw
     from tankguard.control.plan import Plan
     from tankguard.control.task_schema import Task
     from tankguard.protocol.json_record import JsonRecord
+    from tankguard.workflows.adaptation import IterationFigures
     from tankguard.workflows.battery import RunContext
 
 __all__ = ["add_parsers"]
@@ -107,6 +110,37 @@ def _demo(args: argparse.Namespace) -> int:
     return run_demo(args.output)
 
 
+def _add_learning_flags(p: argparse.ArgumentParser) -> None:
+    """The learning law's settings (control.feedforward_learning; defaults there)."""
+    p.add_argument("--gain", type=float, help="the share of a run's task-free torque learned (0.5)")
+    p.add_argument("--cutoff", type=float, help="[Hz] the Q-filter's -3 dB point (2)")
+    p.add_argument("--lead", type=float, help="[s] the feedback's lead (0.02)")
+
+
+def _learning_law(args: argparse.Namespace) -> LearningLaw:
+    from tankguard.control.feedforward_learning import LearningLaw
+
+    defaults = LearningLaw()
+    return LearningLaw(
+        gain=defaults.gain if args.gain is None else args.gain,
+        cutoff_hz=defaults.cutoff_hz if args.cutoff is None else args.cutoff,
+        lead_s=defaults.lead_s if args.lead is None else args.lead,
+    )
+
+
+def _iteration_line(figures: IterationFigures) -> None:
+    margin = figures.min_tank_margin_j
+    print(
+        f"iteration {figures.iteration}: phase ends within {figures.worst_phase_end_mm:.3f} mm, "
+        f"spring {figures.spring_compression_mm:.2f} mm, metabolic {figures.metabolic_cost_j:.1f}"
+        f" J, tanks' margin {'-' if margin is None else f'{margin:.4f} J'}, interventions "
+        f"{figures.interventions}, task-free torque "
+        f"{'-' if figures.feedback_rms_nm is None else f'{figures.feedback_rms_nm:.4f}'} N m RMS",
+        file=sys.stderr,
+        flush=True,
+    )
+
+
 def _run(args: argparse.Namespace) -> int:
     from tankguard.analysis.guard_verdict import guard_verdict
     from tankguard.workflows import task_run
@@ -119,6 +153,12 @@ def _run(args: argparse.Namespace) -> int:
         plan=args.plan,
         budget=args.budget,
     )
+    if args.iterations is not None:
+        from tankguard.workflows.adaptation import iterate
+
+        runs = iterate(config, args.iterations, _learning_law(args), _iteration_line)
+        print_figures({"iterations": [r.to_json() for r in runs]}, args.json)
+        return 0 if runs[-1].task_completed else 2
     if config.controller == "guarded":
         report, guard = task_run.run_guarded(config)
         figures = {**report.to_json(), **guard.to_json()}
@@ -179,6 +219,19 @@ def _human_config(context: RunContext, path: Path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(dump_toml({"robot_server.sim": demo_human_sim_table(context)}))
     return path
+
+
+def _adapt(args: argparse.Namespace) -> int:
+    from tankguard.control.plan_cache import cached_plan_path
+    from tankguard.control.task_loader import default_task, load_task
+    from tankguard.workflows.adaptation import adapt_plan
+
+    task = default_task() if args.task is None else load_task(args.task)
+    plan_path = args.plan if args.plan is not None else cached_plan_path(task)
+    output = args.output / "plan.npz"
+    adapted = adapt_plan(args.runs, plan_path, task, _learning_law(args), output)
+    print_figures(adapted.to_json(), args.json)
+    return 0
 
 
 def _calibrate(args: argparse.Namespace) -> int:
@@ -306,7 +359,22 @@ def add_parsers(sub: argparse._SubParsersAction[_Parser]) -> None:
     p.add_argument("--plan", type=Path, help="guarded, monitor: the plan file")
     p.add_argument("--budget", type=Path, help="guarded, monitor: the energy budget file")
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
+    p.add_argument(
+        "--iterations",
+        type=int,
+        help="plan, monitor, guarded: run, learn the feed-forward from the run, run again, N times",
+    )
+    _add_learning_flags(p)
     p.set_defaults(run=_run)
+
+    p = sub.add_parser("adapt", help="the plan's feed-forward learned from completed runs of it")
+    p.add_argument("runs", type=Path, nargs="+", help="recordings of completed runs of the plan")
+    p.add_argument("--plan", type=Path, help="the plan the runs ran (default: the cached one)")
+    p.add_argument("--task", type=Path, help="task file (default: the shipped peg-in-hole)")
+    p.add_argument("--output", "-o", type=Path, required=True, help="where the learned plan goes")
+    p.add_argument("--json", action="store_true", help="one JSON object on stdout")
+    _add_learning_flags(p)
+    p.set_defaults(run=_adapt)
 
     p = sub.add_parser("calibrate", help="the energy budget of a plan from completed runs of it")
     p.add_argument("runs", type=Path, nargs="+", help="recordings of monitor (or guarded) runs")

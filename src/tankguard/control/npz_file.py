@@ -47,15 +47,18 @@ def load_npz(
     unreadable: type[TankguardError],
     mismatch: type[TankguardError],
     remedy: str,
+    optional: Sequence[str] = (),
 ) -> tuple[dict[str, Vector], dict[str, object]]:
     """(arrays, metadata) of a file of this kind; kind names it in the errors ("plan") and
-    remedy says what to do about another version ("plan the task again")."""
+    remedy says what to do about another version ("plan the task again"). The optional arrays
+    are in arrays when the file has them."""
     try:
         with np.load(path, allow_pickle=False) as archive:
             missing = [name for name in (*names, _METADATA) if name not in archive.files]
             if missing:
                 raise unreadable(f"{path} is not a tankguard {kind}: it lacks {missing}")
-            arrays = {name: np.array(archive[name], dtype=np.float64) for name in names}
+            present = [*names, *(name for name in optional if name in archive.files)]
+            arrays = {name: np.array(archive[name], dtype=np.float64) for name in present}
             metadata = json.loads(str(archive[_METADATA]))
     except FileNotFoundError:
         raise unreadable(f"no {kind} file at {path}") from None

@@ -10,7 +10,11 @@ Arrays are sampled on the optimiser's grid, times t_s[0] = 0 to the task's end, 
 - stiffness: k_o, k_p, k_v of eq. (15) [N m/rad, N/m, N/m];
 - power = tau_command * dq per joint [W] and energy, its running integral (trapezoidal) from
   0 [J]: the nominal power and energy E_TB of the commanded torque per joint (Sec. IV);
-- gripper: (time [s], action) of each gripper action, in order.
+- gripper: (time [s], action) of each gripper action, in order;
+- learned, lineage: a plan made by iterative learning from runs of another
+  (control.feedforward_learning) holds the feed-forward it learned, the part of tau_tb that is
+  not the optimiser's (None: none), and its lineage: its parent's content hash, how many
+  learning iterations lie behind it, and the learning law's settings.
 
 A plan file is a numpy .npz with these arrays and one JSON metadata entry (format version, the
 task's content hash, the parameters, the solver's status, iterations and each cost term).
@@ -19,6 +23,7 @@ Loading checks the version and, when asked, the task hash, and refuses a mismatc
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Final, NamedTuple
@@ -30,12 +35,13 @@ from tankguard.control.npz_file import load_npz, save_npz
 from tankguard.control.solver_facts import SolverFacts
 from tankguard.control.task_schema import GripperAction
 from tankguard.protocol.robot import Vector
-from tankguard.protocol.validation import ValidationError, number, string, table
+from tankguard.protocol.validation import ValidationError, integer, number, string, table
 
 __all__ = [
     "PLAN_FORMAT_VERSION",
     "Plan",
     "PlanFileError",
+    "PlanLineage",
     "PlanMismatchError",
     "PlanSample",
     "load_plan",
@@ -52,6 +58,42 @@ class PlanFileError(ControlError):
 
 class PlanMismatchError(ControlError):
     """A plan was made for another task (its content hash differs) or another format version."""
+
+
+@dataclass(frozen=True)
+class PlanLineage:
+    """Where a learned plan comes from: parent, its parent's content hash; iteration, the
+    learning iterations behind it (1: learned from runs of an optimised plan); law, the
+    learning law's settings (control.feedforward_learning.LearningLaw.to_json); runs, the
+    recordings it learned from (their file names)."""
+
+    parent: str
+    iteration: int
+    law: dict[str, float]
+    runs: tuple[str, ...]
+
+    def to_json(self) -> dict[str, object]:
+        """The lineage as the plan file's metadata holds it."""
+        return {
+            "parent": self.parent,
+            "iteration": self.iteration,
+            "law": dict(self.law),
+            "runs": list(self.runs),
+        }
+
+    @classmethod
+    def from_json(cls, data: Mapping[str, object]) -> PlanLineage:
+        """The lineage from the plan file's metadata (KeyError, TypeError, ValidationError)."""
+        law = table("lineage.law", data["law"])
+        runs = data["runs"]
+        if not isinstance(runs, list):
+            raise TypeError(f"lineage.runs must be a list of file names, got {runs!r}")
+        return cls(
+            parent=string("lineage.parent", data["parent"]),
+            iteration=integer("lineage.iteration", data["iteration"], minimum=1),
+            law={str(k): number(f"lineage.law.{k}", v) for k, v in law.items()},
+            runs=tuple(string(f"lineage.runs[{i}]", r) for i, r in enumerate(runs)),
+        )
 
 
 class PlanSample(NamedTuple):
@@ -86,6 +128,8 @@ class Plan:
     stiffness: Vector
     gripper: tuple[tuple[float, GripperAction], ...] = ()
     facts: SolverFacts | None = None
+    learned: Vector | None = None
+    lineage: PlanLineage | None = None
     _command: Vector = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -101,6 +145,15 @@ class Plan:
                 )
         if n < 2:
             raise ControlError(f"a plan needs at least 2 samples, got {n}")
+        if (self.learned is None) != (self.lineage is None):
+            raise ControlError("a learned plan has both its learned feed-forward and its lineage")
+        if self.learned is not None and (
+            self.learned.shape != self.tau_tb.shape or not np.all(np.isfinite(self.learned))
+        ):
+            raise ControlError(
+                f"plan array learned must be finite of shape {self.tau_tb.shape}, got "
+                f"{self.learned.shape}"
+            )
         times = [t for t, _ in self.gripper]
         if times != sorted(times):
             raise ControlError(f"the plan's gripper actions must be in time order, got {times}")
@@ -172,6 +225,11 @@ def _facts(value: object) -> SolverFacts | None:
     return SolverFacts.from_json(table("facts", value))
 
 
+def _lineage(value: object) -> PlanLineage | None:
+    """A learned plan's lineage (None for a plan the optimiser made)."""
+    return None if value is None else PlanLineage.from_json(table("lineage", value))
+
+
 def _gripper_events(value: object) -> tuple[tuple[float, GripperAction], ...]:
     """The plan file's gripper events: [time, action table] pairs."""
     if not isinstance(value, list):
@@ -195,6 +253,9 @@ def save_plan(plan: Plan, path: Path) -> None:
         "facts": {} if plan.facts is None else plan.facts.to_json(),
     }
     arrays = {name: getattr(plan, name) for name in _ARRAYS}
+    if plan.learned is not None and plan.lineage is not None:
+        arrays["learned"] = plan.learned
+        metadata["lineage"] = plan.lineage.to_json()
     save_npz(path, arrays, metadata, PLAN_FORMAT_VERSION)
 
 
@@ -208,6 +269,7 @@ def load_plan(path: Path, *, task_hash: str | None = None) -> Plan:
         unreadable=PlanFileError,
         mismatch=PlanMismatchError,
         remedy="plan the task again",
+        optional=("learned",),
     )
     if task_hash is not None and metadata.get("task_hash") != task_hash:
         raise PlanMismatchError(
@@ -220,6 +282,7 @@ def load_plan(path: Path, *, task_hash: str | None = None) -> Plan:
             dt_s=number("dt_s", metadata["dt_s"]),
             gripper=_gripper_events(metadata["gripper"]),
             facts=_facts(metadata.get("facts")),
+            lineage=_lineage(metadata.get("lineage")),
             **arrays,
         )
     except (KeyError, TypeError, ValueError, ControlError, ValidationError) as exc:
