@@ -4,11 +4,11 @@ completed runs (control.feedforward_learning), run after run.
 adapt_plan learns one iteration from recordings of a plan and writes the learned plan (its
 lineage names its parent). iterate runs a plan law over the services, judges the run, learns
 from it and runs the learned plan, N times: iteration k's recording and plan beside the output
-(OUTPUT.iterKK.mcap, OUTPUT.iterKK.plan.npz), a progress line each, and the figures of every
-iteration (IterationFigures). A guarded iteration first calibrates its own plan (a monitor-only
-run on the next noise seed, as `tankguard run --controller guarded` does), since a budget is
-made for one plan. A run that cannot teach (a detection, a reflex, the task not completed)
-ends the iterations with its reason.
+(OUTPUT.iterKK.mcap, OUTPUT.iterKK.plan.npz), a progress line each, the figures of every
+iteration (IterationFigures), and them drawn in OUTPUT.iterations.png. A guarded iteration
+first calibrates its own plan (a monitor-only run on the next noise seed, as `tankguard run
+--controller guarded` does), since a budget is made for one plan. A run that cannot teach (a
+detection, a reflex, the task not completed) ends the iterations with its reason.
 """
 
 from __future__ import annotations
@@ -21,8 +21,10 @@ from pathlib import Path
 import numpy as np
 
 from tankguard.analysis.guard_verdict import guard_verdict
+from tankguard.analysis.iteration_figure import IterationSeries, iteration_figure
 from tankguard.analysis.learning_runs import LearningRunError, mean_task_free_feedback
 from tankguard.analysis.motion_figures import motion_figures
+from tankguard.analysis.run_figures import save
 from tankguard.analysis.task_verdict import task_verdict
 from tankguard.control.feedforward_learning import LearningLaw, learned_plan
 from tankguard.control.law_name import LawName
@@ -148,6 +150,7 @@ def iterate(
             feedback, failure = None, exc
         figures.append(_judged(k, recording, plan_path, task, feedback))
         progress(figures[-1])
+        _draw(figures, config.output.with_suffix(".iterations.png"))
         if failure is not None:
             raise failure
         if k + 1 < iterations:
@@ -155,6 +158,16 @@ def iterate(
             plan_path = config.output.with_suffix(f".iter{k + 1:02d}.plan.npz")
             _learn(plan, feedback, [recording], law, plan_path)
     return figures
+
+
+def _draw(figures: Sequence[IterationFigures], path: Path) -> None:
+    """The iterations so far in one figure (analysis.iteration_figure), at path."""
+    series = IterationSeries(
+        [f.phase_end_errors_mm for f in figures],
+        [f.feedback_rms_nm for f in figures],
+        [f.min_tank_margin_j for f in figures],
+    )
+    save(iteration_figure(series), path)
 
 
 def _judged(
