@@ -12,13 +12,19 @@ import subprocess
 from pathlib import Path
 from typing import NamedTuple
 
+import numpy as np
 import pytest
 
-from tankguard.analysis.calibration import calibrate
+from tankguard.analysis.calibration import adapt_budget, calibrate
 from tankguard.analysis.learning_runs import LearningRunError, mean_task_free_feedback
 from tankguard.analysis.motion_figures import motion_figures
 from tankguard.analysis.task_verdict import task_verdict
-from tankguard.control.energy_budget import plan_content_hash
+from tankguard.control.energy_budget import (
+    CalibrationError,
+    load_budget,
+    plan_content_hash,
+    save_budget,
+)
 from tankguard.control.feedforward_learning import LearningLaw, learned_plan
 from tankguard.control.guarded import GuardedController
 from tankguard.control.plan import Plan, load_plan, save_plan
@@ -136,17 +142,48 @@ def test_a_run_that_cannot_teach_is_refused_by_name(noise_free: Iterations, tmp_
     run_in_process(GuardedController(root, task, budget, model), chest, collision, ticks=6000)
     with pytest.raises(LearningRunError, match="collision"):
         mean_task_free_feedback([collision], root, task)
+    # Nor can either widen the budget: both are refused by name.
+    with pytest.raises(CalibrationError, match="saw a collision"):
+        adapt_budget(budget, [collision], root)
+    with pytest.raises(CalibrationError, match="not this plan"):
+        adapt_budget(budget, [noise_free.recordings[1]], root)
+
+
+@pytest.mark.slow
+def test_a_budget_adapted_run_by_run_is_the_one_calibrated_on_all_its_runs(
+    noise_free: Iterations, tmp_path: Path
+) -> None:
+    task = default_task()
+    root = noise_free.plans[0]
+    first = noise_free.recordings[0]
+    second = tmp_path / "second.mcap"
+    law = GuardedController(root, task, None, RobotModel(), react=False)
+    run_in_process(law, SimConfig(seed=5, world=task.environment), second)
+    e_tf = task.controller.e_tf
+    one = calibrate([first], root, initial_energy=e_tf)
+    adapted = adapt_budget(one, [second], root)
+    both = calibrate([first, second], root, initial_energy=e_tf)
+    assert adapted.metadata["runs"] == 2
+    assert adapted.metadata["recordings"] == [first.name, second.name]
+    np.testing.assert_allclose(adapted.power, both.power, rtol=0, atol=1e-12)
+    # Two runs stray from their mean by the same amount: the tube is the two runs' own.
+    np.testing.assert_allclose(adapted.lower, both.lower, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(adapted.upper, both.upper, rtol=0, atol=1e-12)
+    assert np.all(adapted.upper >= one.upper)  # a nominal run may widen it, by its own scatter
 
 
 @pytest.mark.slow
 def test_tankguard_adapt_writes_the_learned_plan_with_its_lineage(
     noise_free: Iterations, tmp_path: Path
 ) -> None:
-    root_path = tmp_path / "root.npz"
+    root_path, budget_path = tmp_path / "root.npz", tmp_path / "calibrated.npz"
     save_plan(noise_free.plans[0], root_path)
+    run = noise_free.recordings[0]
+    e_tf = default_task().controller.e_tf
+    save_budget(calibrate([run], noise_free.plans[0], initial_energy=e_tf), budget_path)
     command = tankguard_command(
-        "adapt", str(noise_free.recordings[0]), "--plan", str(root_path), "-o", str(tmp_path),
-        "--json",
+        "adapt", str(run), "--plan", str(root_path), "--budget", str(budget_path),
+        "-o", str(tmp_path), "--json",
     )  # fmt: skip
     result = subprocess.run(command, capture_output=True, text=True, timeout=120, check=False)
     assert result.returncode == 0, result.stderr
@@ -157,7 +194,10 @@ def test_tankguard_adapt_writes_the_learned_plan_with_its_lineage(
     # the same plan as the one the iterations learned from that run
     assert plan_content_hash(learned) == plan_content_hash(noise_free.plans[1])
     assert learned.lineage is not None
-    assert learned.lineage.runs == (noise_free.recordings[0].name,)
+    assert learned.lineage.runs == (run.name,)
+    # the budget with the run behind it once more: the count in its file
+    assert figures["budget_runs"] == 2
+    assert load_budget(tmp_path / "budget.npz").metadata["runs"] == 2
     # and a run of another plan is one line naming why, no traceback
     other = tankguard_command(
         "adapt", str(noise_free.recordings[1]), "--plan", str(root_path), "-o", str(tmp_path)

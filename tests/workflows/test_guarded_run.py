@@ -138,7 +138,7 @@ def test_calibration_refuses_a_stopped_run_and_a_run_without_tanks(
     collision = tmp / "collision.mcap"
     if not collision.exists():
         pytest.skip("needs the collision test's recording")
-    with pytest.raises(CalibrationError, match="stopped this run"):
+    with pytest.raises(CalibrationError, match=r"the tanks saw a collision \(COLLISION_DETECTED"):
         calibrate([collision], plan, initial_energy=e_tf)
     with pytest.raises(CalibrationError, match="no TankState"):
         calibrate([tmp / "baseline.mcap"], plan, initial_energy=e_tf)

@@ -3,7 +3,10 @@
 A calibration run is a run of the plan under the monitor-only law (or a guarded run the safety
 layer never stopped) whose task was completed: its TankState messages hold the power the
 tank-routed command drew, tick by tick, and its first SafetyEvent names the plan and task it
-ran. A run of another plan, an incomplete run, or one the safety layer stopped is refused.
+ran. A run of another plan, an incomplete run, a run in which the tanks saw a collision (or
+reacted to one) and a run with a reflex are refused, so that a collision can never widen a
+budget. adapt_budget adds completed runs to a budget one by one (control.energy_budget's
+adapted_budget), as the guarded runs of a plan come in.
 """
 
 from __future__ import annotations
@@ -13,6 +16,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from tankguard.analysis.guard_verdict import read_guard_trace
+from tankguard.analysis.nominal_run import why_not_nominal
 from tankguard.analysis.task_verdict import task_verdict
 from tankguard.control.energy_budget import (
     DEFAULT_MARGIN_J,
@@ -20,13 +24,14 @@ from tankguard.control.energy_budget import (
     CalibrationError,
     CalibrationRun,
     EnergyBudget,
+    adapted_budget,
     build_budget,
     plan_content_hash,
 )
 from tankguard.control.plan import Plan
 from tankguard.protocol.messages import SafetyEventKind
 
-__all__ = ["calibrate", "calibration_run"]
+__all__ = ["adapt_budget", "calibrate", "calibration_run"]
 
 
 def calibration_run(path: str | os.PathLike[str], plan: Plan) -> CalibrationRun:
@@ -45,11 +50,18 @@ def calibration_run(path: str | os.PathLike[str], plan: Plan) -> CalibrationRun:
             f"{path} ran plan {started.plan_hash!r} of task {started.task_hash!r}, not this plan "
             f"({expected!r} of task {plan.task_hash!r})"
         )
-    if any(e.kind == SafetyEventKind.DRAIN_STARTED for e in trace.events):
-        raise CalibrationError(f"{path}: the safety layer stopped this run; it cannot calibrate")
-    if not task_verdict(path).task_completed:
-        raise CalibrationError(f"{path}: the task was not completed; it cannot calibrate")
+    reason = why_not_nominal(trace.events, task_verdict(path))
+    if reason is not None:
+        raise CalibrationError(f"{path}: {reason}; it cannot calibrate")
     return CalibrationRun(trace.task_time_ns, trace.drawn_power)
+
+
+def adapt_budget(budget: EnergyBudget, runs: Sequence[Path], plan: Plan) -> EnergyBudget:
+    """budget with the completed runs of plan added one by one (each refused by name as
+    calibration_run refuses it, and a run of another plan than the budget's)."""
+    for path in runs:
+        budget = adapted_budget(budget, calibration_run(path, plan), plan, path.name)
+    return budget
 
 
 def calibrate(

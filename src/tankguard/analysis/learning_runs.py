@@ -18,6 +18,7 @@ from typing import Final
 import numpy as np
 
 from tankguard.analysis.errors import AnalysisError
+from tankguard.analysis.nominal_run import why_not_nominal
 from tankguard.analysis.run_data import RunData, read_run
 from tankguard.analysis.task_verdict import judge_task
 from tankguard.control.energy_budget import plan_content_hash
@@ -25,16 +26,13 @@ from tankguard.control.joint_impedance import joint_impedance
 from tankguard.control.plan import Plan
 from tankguard.control.task_based import task_free_gains
 from tankguard.control.task_schema import Task
-from tankguard.protocol.messages import RobotMode, SafetyEventKind
+from tankguard.protocol.messages import SafetyEventKind
 from tankguard.protocol.robot import Vector
 
 __all__ = ["LearningRunError", "mean_task_free_feedback", "task_free_feedback"]
 
 # A run of the plan law commands tau_TB + tau_TF exactly: its commands tell its plan apart.
 _SAME_PLAN_NM: Final = 1e-3  # [N m] the largest median deviation of a run of this plan
-_UNSAFE: Final = frozenset(
-    {SafetyEventKind.COLLISION_DETECTED, SafetyEventKind.DRAIN_STARTED, SafetyEventKind.COMPLIANT}
-)
 
 
 class LearningRunError(AnalysisError):
@@ -69,15 +67,10 @@ def _check_plan(run: RunData, plan: Plan, seqs: Vector, commanded: Vector) -> No
 
 
 def _check_undisturbed(run: RunData) -> None:
-    """LearningRunError if the tanks saw a collision, the robot reflexed, or the task was not
-    completed."""
-    unsafe = sorted({SafetyEventKind(e.kind).name for e in run.events if e.kind in _UNSAFE})
-    if unsafe:
-        raise LearningRunError(f"{run.path}: the tanks saw a collision ({', '.join(unsafe)})")
-    if np.any(run.states["robot_mode"] == RobotMode.REFLEX):
-        raise LearningRunError(f"{run.path}: the robot went into a reflex")
-    if not judge_task(run).task_completed:
-        raise LearningRunError(f"{run.path}: the task was not completed")
+    """LearningRunError unless the run was nominal (analysis.nominal_run)."""
+    reason = why_not_nominal(run.events, judge_task(run))
+    if reason is not None:
+        raise LearningRunError(f"{run.path}: {reason}")
 
 
 def task_free_feedback(path: str | os.PathLike[str], plan: Plan, task: Task) -> Vector:

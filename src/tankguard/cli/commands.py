@@ -228,9 +228,20 @@ def _adapt(args: argparse.Namespace) -> int:
 
     task = default_task() if args.task is None else load_task(args.task)
     plan_path = args.plan if args.plan is not None else cached_plan_path(task)
-    output = args.output / "plan.npz"
-    adapted = adapt_plan(args.runs, plan_path, task, _learning_law(args), output)
-    print_figures(adapted.to_json(), args.json)
+    figures: dict[str, object] = {}
+    if args.budget is not None:  # first: a run that cannot teach is refused before any file
+        from tankguard.analysis.calibration import adapt_budget
+        from tankguard.control.energy_budget import load_budget, save_budget
+        from tankguard.control.plan import load_plan
+
+        plan = load_plan(plan_path, task_hash=task.content_hash)
+        budget = adapt_budget(load_budget(args.budget), args.runs, plan)
+        save_budget(budget, args.output / "budget.npz")
+        figures["budget"] = str(args.output / "budget.npz")
+        figures["budget_runs"] = budget.metadata["runs"]
+        figures["budget_max_spread_j"] = budget.metadata["max_spread_j"]
+    adapted = adapt_plan(args.runs, plan_path, task, _learning_law(args), args.output / "plan.npz")
+    print_figures({**adapted.to_json(), **figures}, args.json)
     return 0
 
 
@@ -371,7 +382,12 @@ def add_parsers(sub: argparse._SubParsersAction[_Parser]) -> None:
     p.add_argument("runs", type=Path, nargs="+", help="recordings of completed runs of the plan")
     p.add_argument("--plan", type=Path, help="the plan the runs ran (default: the cached one)")
     p.add_argument("--task", type=Path, help="task file (default: the shipped peg-in-hole)")
-    p.add_argument("--output", "-o", type=Path, required=True, help="where the learned plan goes")
+    p.add_argument(
+        "--budget", type=Path, help="also this budget of the plan, with the runs added to it"
+    )
+    p.add_argument(
+        "--output", "-o", type=Path, required=True, help="the directory: plan.npz (budget.npz)"
+    )
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
     _add_learning_flags(p)
     p.set_defaults(run=_adapt)

@@ -41,7 +41,7 @@ from tankguard.control.errors import ControlError
 from tankguard.control.npz_file import load_npz, save_npz
 from tankguard.control.plan import Plan
 from tankguard.protocol.robot import NUM_JOINTS, Vector
-from tankguard.protocol.validation import ValidationError, number, string, table
+from tankguard.protocol.validation import ValidationError, integer, number, string, table
 
 __all__ = [
     "BUDGET_FORMAT_VERSION",
@@ -51,6 +51,7 @@ __all__ = [
     "CalibrationError",
     "CalibrationRun",
     "EnergyBudget",
+    "adapted_budget",
     "build_budget",
     "load_budget",
     "plan_content_hash",
@@ -203,13 +204,33 @@ def build_budget(
             )
         powers.append(_binned_power(run, dt_ns, samples))
     power = np.mean(powers, axis=0)
-    # How far each run's tank would stray with the averaged injection: the runs' own scatter.
-    excursion = np.max([np.abs(np.cumsum((power - p) * plan.dt_s, axis=0)) for p in powers], axis=0)
-    if spread_window_s is None:
-        spread = np.broadcast_to(excursion.max(axis=0), excursion.shape)
-    else:
-        spread = _running_max(excursion, round(0.5 * spread_window_s / plan.dt_s))
-    half_width = margin + spread_factor * spread  # (samples, 7)
+    spread = np.max([_spread(power, p, plan.dt_s, spread_window_s) for p in powers], axis=0)
+    facts = {
+        "runs": len(runs),
+        "margin_j": margin,
+        "spread_factor": spread_factor,
+        "spread_window_s": spread_window_s,
+    }
+    return _budget(plan, power, spread, initial_energy, {**facts, **(metadata or {})})
+
+
+def _spread(power: Vector, run_power: Vector, dt_s: float, window_s: float | None) -> Vector:
+    """How far a run's tank strays with power injected instead of its own, within the window
+    around each sample (None: over the whole task) [J]: the run's scatter."""
+    excursion = np.abs(np.cumsum((power - run_power) * dt_s, axis=0))
+    if window_s is None:
+        spread: Vector = np.broadcast_to(excursion.max(axis=0), excursion.shape).copy()
+        return spread
+    return _running_max(excursion, round(0.5 * window_s / dt_s))
+
+
+def _budget(
+    plan: Plan, power: Vector, spread: Vector, initial_energy: float, facts: dict[str, object]
+) -> EnergyBudget:
+    """The budget of power with the bounds E_TF -/+ (margin + spread_factor x spread), the
+    margin and factor from facts; CalibrationError if the bounds would reach an empty tank."""
+    margin, factor = number("margin_j", facts["margin_j"]), number("factor", facts["spread_factor"])
+    half_width = margin + factor * spread  # (samples, 7)
     energy = np.full(NUM_JOINTS, initial_energy)
     if np.any(half_width >= energy):
         widest = half_width.max(axis=0)
@@ -217,13 +238,6 @@ def build_budget(
             f"bounds of E_TF -/+ {np.round(widest, 3).tolist()} J would reach an empty tank "
             f"(E_TF = {initial_energy} J): lower the margin or raise e_tf"
         )
-    facts = {
-        "runs": len(runs),
-        "margin_j": margin,
-        "spread_factor": spread_factor,
-        "spread_window_s": spread_window_s,
-        "max_spread_j": spread.max(axis=0).tolist(),
-    }
     return EnergyBudget(
         plan_hash=plan_content_hash(plan),
         task_hash=plan.task_hash,
@@ -232,8 +246,40 @@ def build_budget(
         lower=energy - half_width,
         upper=energy + half_width,
         initial_energy=energy,
-        metadata={**facts, **(metadata or {})},
+        metadata={**facts, "max_spread_j": spread.max(axis=0).tolist()},
     )
+
+
+def adapted_budget(
+    budget: EnergyBudget, run: CalibrationRun, plan: Plan, recording: str
+) -> EnergyBudget:
+    """budget with one more completed run of plan (named recording) behind it: the injected
+    power the mean over all its runs, the spread the wider of the budget's and the new run's
+    against that mean, so that only a nominal run's own scatter widens the tube (a run that
+    saw a collision never reaches here: analysis.calibration refuses it). CalibrationError for
+    a run of another plan, or a budget that does not say how it was made."""
+    budget.check(plan_hash=plan_content_hash(plan), task_hash=plan.task_hash, source="the budget")
+    facts = budget.metadata
+    try:
+        runs = integer("runs", facts["runs"], minimum=1)
+        margin = number("margin_j", facts["margin_j"], minimum=0.0)
+        factor = number("spread_factor", facts["spread_factor"], minimum=1.0)
+        window = facts["spread_window_s"]
+        window_s = None if window is None else number("spread_window_s", window)
+    except (KeyError, ValidationError):
+        raise CalibrationError(
+            "the budget does not hold how it was made (runs, margin_j, spread_factor, "
+            "spread_window_s): calibrate it again"
+        ) from None
+    new = _binned_power(run, budget.dt_ns, budget.power.shape[0])
+    power = (runs * budget.power + new) / (runs + 1)
+    energy = float(budget.initial_energy[0])
+    before = (budget.upper - energy - margin) / factor  # the spread the budget was made with
+    spread = np.maximum(before, _spread(power, new, plan.dt_s, window_s))
+    recordings = facts.get("recordings", [])
+    recorded = [*recordings, recording] if isinstance(recordings, list) else [recording]
+    metadata = {**facts, "runs": runs + 1, "recordings": recorded}
+    return _budget(plan, power, spread, energy, metadata)
 
 
 def _running_max(values: Vector, reach: int) -> Vector:
