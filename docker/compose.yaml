@@ -82,5 +82,31 @@ services:
       timeout: 10s
       retries: 12
 
+  # Foxglove's live view (`tankguard view`), with the plan the controller plays overlaid:
+  # `docker-compose -f docker/compose.yaml --profile view up`, then Foxglove at
+  # ws://127.0.0.1:8765 (published on the host's loopback only). Not in compose.secure.yaml:
+  # there the view would speak as the monitor, whose only grant is the liveliness tokens.
+  view:
+    <<: *service
+    profiles: [view]
+    depends_on:
+      plan: {condition: service_completed_successfully}
+      robot-server: {condition: service_started}
+    command:
+      - view
+      - --robot-name=${TANKGUARD_ROBOT_NAME:-panda}
+      - --zenoh-config=/etc/tankguard/zenoh-client.json5
+      - --connect=${TANKGUARD_CONNECT:-tcp/robot-server:7447}
+      - --host=0.0.0.0
+      - --port=8765
+      - --plan-overlay
+    ports:
+      - "127.0.0.1:${TANKGUARD_VIEW_PORT:-8765}:8765"
+    healthcheck:
+      test: [CMD, tankguard, alive, view, --connect=tcp/robot-server:7447]
+      interval: 5s
+      timeout: 10s
+      retries: 12
+
 volumes:
   tankguard-cache:

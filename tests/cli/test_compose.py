@@ -24,7 +24,7 @@ def _substituted(command: list[str], environment: dict[str, str]) -> list[str]:
 def test_each_compose_service_runs_an_existing_subcommand() -> None:
     compose = yaml.safe_load((ROOT / "docker" / "compose.yaml").read_text())
     services = compose["services"]
-    assert set(services) == {"plan", "robot-server", "controller", "recorder"}
+    assert set(services) == {"plan", "robot-server", "controller", "recorder", "view"}
     parser = build_parser()
     for name, service in services.items():
         args = parser.parse_args(_substituted(service["command"], {}))
@@ -49,8 +49,9 @@ def test_the_robot_is_chosen_by_the_environment() -> None:
 def test_the_secure_profile_gives_each_service_its_own_certificate_as_secrets() -> None:
     base = yaml.safe_load((ROOT / "docker" / "compose.yaml").read_text())
     secure = yaml.safe_load((ROOT / "docker" / "compose.secure.yaml").read_text())
-    # every service that speaks zenoh; the plan only plans into the cache volume
-    assert set(secure["services"]) == set(base["services"]) - {"plan"}
+    # every service that speaks zenoh; the plan only plans into the cache volume, and the view
+    # would speak as the monitor (tokens only), so it is not in the secure profile
+    assert set(secure["services"]) == set(base["services"]) - {"plan", "view"}
     files = {name: Path(entry["file"]).name for name, entry in secure["secrets"].items()}
     parser = build_parser()
     for name, service in secure["services"].items():

@@ -82,6 +82,7 @@ def experiment(args: argparse.Namespace) -> int:
             pool=pool,
             profile=args.profile,
             keep=KeepRecordings(args.keep_recordings),
+            adapted_budget=args.adapted_budget,
         )
     print_battery(result, args.json)
     return 0

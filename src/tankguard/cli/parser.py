@@ -259,9 +259,9 @@ def _alive(args: argparse.Namespace) -> int:
 
 
 def _overlay_settings(args: argparse.Namespace, view: Mapping[str, object]) -> dict[str, object]:
-    """The plan overlay: on with --plan or --task; unless [view] says, the plan the
-    [controller] table of the same file plays (as `tankguard up --view` runs it)."""
-    if args.plan is not None or args.task is not None:
+    """The plan overlay: on with --plan-overlay, --plan or --task; unless [view] says, the
+    plan the [controller] table of the same file plays (as `tankguard up --view` runs it)."""
+    if args.plan_overlay or args.plan is not None or args.task is not None:
         return {"plan_overlay": True}
     if "plan_overlay" in view:
         return {}
@@ -286,7 +286,7 @@ def _view(args: argparse.Namespace) -> int:
         return 0
 
     flags = {"robot_name": args.robot_name, "port": args.port, "rate_hz": args.rate}
-    flags |= {"task": args.task, "plan": args.plan}
+    flags |= {"host": args.host, "task": args.task, "plan": args.plan}
     values = _settings(live_view.ViewConfig, args, "view", flags, nested=set())
     values |= _overlay_settings(args, values)
     config = construct(
@@ -435,6 +435,13 @@ def build_parser() -> argparse.ArgumentParser:
     _add_common(p)
     p.add_argument("--port", type=int, help="the WebSocket's port (default 8765; 0: a free one)")
     p.add_argument("--rate", type=float, help="the most messages a second a topic is shown at")
+    p.add_argument("--host", help="the address the WebSocket binds (default 127.0.0.1)")
+    p.add_argument(
+        "--plan-overlay",
+        action="store_true",
+        help="overlay the plan the controller plays (q*, the command's parts): the task's "
+        "cached plan unless --plan",
+    )
     p.add_argument("--plan", type=Path, help="overlay this plan (q*, the command's parts)")
     p.add_argument("--task", type=Path, help="the plan's task file (default: the shipped task)")
     p.add_argument(
@@ -562,6 +569,11 @@ def _add_experiment_parsers(sub: argparse._SubParsersAction[_ExactParser]) -> No
         help="also N collision scenarios drawn from a seed (a [[generate]] table's defaults)",
     )
     p.add_argument("--generate-seed", type=int, default=0, help="the draw's seed (default 0)")
+    p.add_argument(
+        "--adapted-budget",
+        action="store_true",
+        help="the tanks' budget adapted run by run over the training runs, not calibrated at once",
+    )
     p.add_argument(
         "--keep-recordings",
         choices=["notable", "all"],

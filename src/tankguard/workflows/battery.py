@@ -70,7 +70,7 @@ from tankguard.analysis.battery.index import (
 from tankguard.analysis.battery.probe import ProbePush, ProbeRamp
 from tankguard.analysis.battery.results import BatteryReport
 from tankguard.analysis.battery.signals_file import SIGNALS_SUFFIX, load_signals, save_signals
-from tankguard.analysis.calibration import calibrate
+from tankguard.analysis.calibration import adapt_budget, calibrate
 from tankguard.control.energy_budget import EnergyBudget, load_budget, save_budget
 from tankguard.control.guarded import GuardedController
 from tankguard.control.plan import Plan, load_plan
@@ -235,16 +235,22 @@ def load_battery(
     )
 
 
-def training_budget(task: Task, plan: Plan, runs: list[Path], path: Path) -> EnergyBudget:
+def training_budget(
+    task: Task, plan: Plan, runs: list[Path], path: Path, *, adapted: bool = False
+) -> EnergyBudget:
     """The tanks' budget from the monitor-only training runs, tuned as the other detectors,
-    saved to path."""
+    saved to path; adapted: calibrated on the first and adapted with the others one by one,
+    as a budget that learns from each completed run is (analysis.calibration.adapt_budget),
+    rather than calibrated on all of them at once."""
     budget = calibrate(
-        runs,
+        runs[:1] if adapted else runs,
         plan,
         initial_energy=task.controller.e_tf,
         margin=TANK_FLOOR_J,
         spread_factor=TUNING_MARGIN,
     )
+    if adapted:
+        budget = adapt_budget(budget, runs[1:], plan)
     save_budget(budget, path)
     return budget
 
@@ -279,13 +285,15 @@ def run_battery(
     pool: RunPool | None = None,
     profile: str | None = None,
     keep: KeepRecordings = KeepRecordings.NOTABLE,
+    adapted_budget: bool = False,
 ) -> BatteryReport:
     """Run a battery into out (one MCAP a run, the budget, index.json); its report_battery.
     services: each run over the services (robot-server, controller, recorder on zenoh) rather
     than in one process; the probe after a collision is sim-only and in-process only.
     generate: [[generate]] tables beyond the file's. pool: where the runs run (default: one
     after another in this process; workflows.run_pool.dask_pool for a cluster). profile: the
-    runs' mismatch profile where they name none (None: the file's). keep: whose MCAPs stay."""
+    runs' mismatch profile where they name none (None: the file's). keep: whose MCAPs stay.
+    adapted_budget: the budget adapted run by run over the training runs (training_budget)."""
     pool = InProcessPool() if pool is None else pool
     model = RobotModel()
     task = default_task(model=model)
@@ -321,7 +329,8 @@ def run_battery(
             # The budget is the training runs': they run first, the others after with it.
             first = pool.map(_run, trained, [j.name for j in trained], advance)
             done = [e for e in first if isinstance(e, IndexEntry)]
-            training_budget(task, plan, [e.mcap_in(out) for e in done], out / BUDGET_FILE)
+            recordings = [e.mcap_in(out) for e in done]
+            training_budget(task, plan, recordings, out / BUDGET_FILE, adapted=adapted_budget)
             # The detectors set on the training runs, as the comparison will set them: a run
             # tells something if one of them misses or alarms. The fixed settings do not count:
             # franka_ros's alarms on every nominal run (the task pushes 52 N).
