@@ -18,13 +18,18 @@ def _never(_: object) -> None:
 
 
 @pytest.mark.parametrize(
-    ("controller", "iterations", "named"),
-    [("baseline", 3, "--controller must be one of"), ("plan", 0, "--iterations must be >= 1")],
+    ("controller", "iterations", "budget", "named"),
+    [
+        ("baseline", 3, None, "--controller must be one of"),
+        ("plan", 0, None, "--iterations must be >= 1"),
+        ("guarded", 3, "budget.npz", "takes no --budget"),
+    ],
 )
-def test_iterations_of_a_law_without_a_plan_or_none_at_all_are_refused(
-    tmp_path: Path, controller: str, iterations: int, named: str
+def test_iterations_of_a_law_without_a_plan_none_at_all_or_one_budget_are_refused(
+    tmp_path: Path, controller: str, iterations: int, budget: str | None, named: str
 ) -> None:
-    config = TaskRunConfig(controller=controller, output=tmp_path / "task.mcap")
+    given = None if budget is None else tmp_path / budget
+    config = TaskRunConfig(controller=controller, output=tmp_path / "task.mcap", budget=given)
     with pytest.raises(WorkflowConfigError, match=named):
         iterate(config, iterations, LearningLaw(), _never)
     assert not list(tmp_path.iterdir())

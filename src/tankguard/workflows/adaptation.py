@@ -130,6 +130,11 @@ def iterate(
         )
     if iterations < 1:
         raise WorkflowConfigError(f"--iterations must be >= 1, got {iterations}")
+    if config.budget is not None:
+        raise WorkflowConfigError(
+            "--iterations takes no --budget: a budget is made for one plan, and each learned "
+            "plan is calibrated afresh (guarded) or monitored without one (monitor)"
+        )
     task = default_task() if config.task is None else load_task(config.task)
     plan_path = config.plan if config.plan is not None else plan_task(task).path
     figures: list[IterationFigures] = []
