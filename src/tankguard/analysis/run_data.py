@@ -2,9 +2,9 @@
 
 The robot's states (RobotState records: fields as in RobotState.msg, nested Errors flags by
 dotted path, e.g. ``current_errors.joint_reflex``), the commands, the tanks and safety events of
-a guarded or monitor-only run, the sim's world truth and the hand's state, each in log-time
-order. A run without RobotStates has nothing to analyse: MissingDataError names what the file
-holds instead.
+a guarded or monitor-only run, the sim's world and human truth and the hand's state, each in
+log-time order. A run without RobotStates has nothing to analyse: MissingDataError names what
+the file holds instead.
 """
 
 from __future__ import annotations
@@ -22,6 +22,7 @@ from tankguard.protocol.messages import (
     RobotMode,
     RobotState,
     SafetyEvent,
+    SimHumanTruth,
     SimWorldTruth,
     TankState,
     TorqueCommand,
@@ -44,7 +45,15 @@ def row_at(column: Column, values: Column | float) -> Rows:
     return rows
 
 
-_TYPES = (RobotState, TorqueCommand, TankState, SafetyEvent, SimWorldTruth, GripperState)
+_TYPES = (
+    RobotState,
+    TorqueCommand,
+    TankState,
+    SafetyEvent,
+    SimWorldTruth,
+    SimHumanTruth,
+    GripperState,
+)
 
 
 @dataclass(frozen=True, eq=False)
@@ -60,6 +69,7 @@ class RunData:
     tanks: Records
     events: list[SafetyEvent]
     world: Records
+    human: Records
     gripper: Records
 
     @property
@@ -107,5 +117,6 @@ def read_run(path: str | os.PathLike[str]) -> RunData:
         tanks=tanks[np.argsort(tanks["seq"], kind="stable")],
         events=sorted(events, key=lambda event: event.seq),
         world=world,
+        human=records(SimHumanTruth),
         gripper=records(GripperState),
     )

@@ -12,7 +12,7 @@ from typing import Any, TypeAlias
 
 import mujoco  # type: ignore[import-untyped]
 
-__all__ = ["MjData", "MjModel", "MjSpec", "MjsBody", "MjsGeom", "mujoco"]
+__all__ = ["MjData", "MjModel", "MjSpec", "MjsBody", "MjsGeom", "MjvScene", "mujoco"]
 
 MjModel: TypeAlias = Any
 """A compiled mujoco.MjModel."""
@@ -24,3 +24,5 @@ MjsBody: TypeAlias = Any
 """A body of an MjSpec (mujoco.MjsBody)."""
 MjsGeom: TypeAlias = Any
 """A geom of an MjSpec (mujoco.MjsGeom)."""
+MjvScene: TypeAlias = Any
+"""A mujoco.MjvScene: the geoms a renderer draws."""

@@ -1,7 +1,8 @@
 """`tankguard report --video`: a recorded run rendered offscreen by MuJoCo into an animated GIF.
 
 The recorded states pose the arm (q) and the hand (the gripper's width), the sim's world truth
-the peg and the spring plate, in the same MuJoCo model the emulated robot runs (built from the
+the peg and the spring plate, its human truth the body part's contact pad (a sphere, red while
+touched), in the same MuJoCo model the emulated robot runs (built from the
 URDF and the task's world), rendered without a display: MuJoCo takes its OpenGL from MUJOCO_GL
 when it is first imported, so the command line sets it (egl: Mesa's software EGL where there is
 no GPU) before anything imports MuJoCo. Each frame carries the run's task time, the tanks' mode
@@ -25,11 +26,11 @@ from tankguard.analysis.run_data import RunData, read_run, row_at
 from tankguard.control.task_schema import Task
 from tankguard.protocol.json_record import JsonRecord
 from tankguard.protocol.robot import NUM_JOINTS
-from tankguard.sim_robot.mujoco_bindings import MjData, MjModel, mujoco
+from tankguard.sim_robot.mujoco_bindings import MjData, MjModel, MjvScene, mujoco
 from tankguard.sim_robot.mujoco_panda import PandaModel, build_panda
 from tankguard.workflows.errors import WorkflowError
 
-__all__ = ["RunVideo", "VideoError", "render_video"]
+__all__ = ["RunVideo", "VideoError", "draw_human", "render_video"]
 
 _MODES: Final = ("monitoring", "coupled", "draining", "compliant")
 # The table seen from the operator's side, a little above it.
@@ -38,6 +39,9 @@ _DISTANCE: Final = 1.9  # [m]
 _AZIMUTH: Final = 205.0  # [deg]
 _ELEVATION: Final = -18.0  # [deg]
 _WHITE: Final = (255, 255, 255)
+_SKIN: Final = (0.95, 0.75, 0.6, 1.0)
+_TOUCHED: Final = (0.9, 0.1, 0.1, 1.0)
+_PARKED_BELOW_M: Final = -1.0  # [m] a pad this far below the base is not in the scene yet
 
 
 class VideoError(WorkflowError):
@@ -114,6 +118,7 @@ def render_video(
         _pose(run, k, data, panda)
         mujoco.mj_forward(panda.model, data)
         renderer.update_scene(data, camera=camera)
+        draw_human(run, int(run.states["seq"][k]), renderer.scene)
         image = Image.fromarray(renderer.render())
         _tank_overlay(image, run, _tank_row(run, int(run.states["seq"][k])), float(frame_t))
         frames.append(image.convert("P", palette=Image.Palette.ADAPTIVE))
@@ -124,6 +129,28 @@ def render_video(
     return RunVideo(
         out, len(frames), width, height, out.stat().st_size, time.perf_counter() - started
     )
+
+
+def draw_human(run: RunData, seq: int, scene: MjvScene) -> None:
+    """The human's contact pad at tick seq, as the sim has it, drawn into the scene: red
+    while touched (the run's model has no body part; its truth says where it is)."""
+    if not len(run.human) or scene.ngeom >= scene.maxgeom:
+        return
+    h = int(row_at(run.human["seq"], seq))
+    position = run.human["position"][h].astype(np.float64)
+    if position[2] < _PARKED_BELOW_M:
+        return
+    rgba = _TOUCHED if bool(run.human["in_contact"][h]) else _SKIN
+    radius = float(run.human["radius"][h])
+    mujoco.mjv_initGeom(
+        scene.geoms[scene.ngeom],
+        mujoco.mjtGeom.mjGEOM_SPHERE,
+        np.array([radius, 0.0, 0.0]),
+        position,
+        np.eye(3).flatten(),
+        np.array(rgba, dtype=np.float32),
+    )
+    scene.ngeom += 1
 
 
 def _tank_row(run: RunData, seq: int) -> int | None:
