@@ -14,11 +14,15 @@ from tankguard.services.human_scene import ENTITY_ID, arrow_rotation, human_scen
 
 
 def _truth(
-    position: tuple[float, float, float], force: tuple[float, float, float]
+    position: tuple[float, float, float],
+    force: tuple[float, float, float],
+    *,
+    present: bool = True,
 ) -> SimHumanTruth:
     return SimHumanTruth(
         seq=4000,
         time=4_000_000_000,
+        present=present,
         position=np.array(position),
         radius=0.05,
         in_contact=bool(np.any(force)),
@@ -54,6 +58,8 @@ def test_a_touched_part_shows_its_force_and_a_parked_one_is_taken_out() -> None:
     assert ENTITY_ID.encode() in untouched
     assert b" N" not in untouched  # no force: no arrow, no label
     assert len(untouched) < len(touched)
-    parked = human_scene(_truth((0.0, 0.0, -10.0), (0.0, 0.0, 0.0)), "world").encode()
+    parked = human_scene(
+        _truth((0.0, 0.0, -10.0), (0.0, 0.0, 0.0), present=False), "world"
+    ).encode()
     assert ENTITY_ID.encode() in parked
     assert b"world" not in parked  # a deletion by id, no entity

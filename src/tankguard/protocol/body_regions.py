@@ -13,7 +13,19 @@ from dataclasses import dataclass
 from enum import StrEnum
 from typing import Final
 
-__all__ = ["BODY_REGIONS", "BodyRegion", "RegionModel", "region_model"]
+__all__ = [
+    "BODY_PART_RGBA",
+    "BODY_PART_TOUCHED_RGBA",
+    "BODY_REGIONS",
+    "BodyRegion",
+    "RegionModel",
+    "region_model",
+]
+
+BODY_PART_RGBA: Final = (0.95, 0.75, 0.6, 1.0)
+"""A body part's colour wherever it is drawn: the sim's pad, the live view, the video."""
+BODY_PART_TOUCHED_RGBA: Final = (0.9, 0.1, 0.1, 1.0)
+"""Its colour while something touches it (the live view, the video)."""
 
 
 class BodyRegion(StrEnum):

@@ -240,6 +240,7 @@ class SimHumanTruth:
 
     seq: int
     time: int
+    present: bool
     position: Vector
     radius: float
     in_contact: bool

@@ -1,8 +1,8 @@
 """The sim's human body part as Foxglove scene entities: its contact pad (a sphere, red while
 touched) and the force on it (an arrow, 1 cm per newton, with the force in newtons beside it).
 
-From the SimHumanTruth the view shows (live_view); a part not yet in the scene (parked out of
-reach, far below the floor) is deleted from it.
+From the SimHumanTruth the view shows (live_view); a part not yet in the scene (not present:
+the sim parks it out of reach) is deleted from it.
 """
 
 from __future__ import annotations
@@ -26,6 +26,7 @@ from foxglove.messages import (
     Vector3,
 )
 
+from tankguard.protocol.body_regions import BODY_PART_RGBA, BODY_PART_TOUCHED_RGBA
 from tankguard.protocol.messages import SimHumanTruth
 from tankguard.protocol.robot import Vector
 
@@ -33,10 +34,11 @@ __all__ = ["ARROW_M_PER_N", "ENTITY_ID", "arrow_rotation", "human_scene"]
 
 ENTITY_ID: Final = "human"
 ARROW_M_PER_N: Final = 0.01  # [m/N] the force arrow's length per newton
-_PARKED_BELOW_M: Final = -1.0  # [m] a pad this far below the base is out of the scene
 _SHOWN_FROM_N: Final = 0.05  # [N] a smaller force draws no arrow
-_SKIN: Final = Color(r=0.95, g=0.75, b=0.6, a=0.8)
-_TOUCHED: Final = Color(r=0.9, g=0.1, b=0.1, a=0.9)
+_SKIN: Final = Color(r=BODY_PART_RGBA[0], g=BODY_PART_RGBA[1], b=BODY_PART_RGBA[2], a=0.8)
+_TOUCHED: Final = Color(
+    r=BODY_PART_TOUCHED_RGBA[0], g=BODY_PART_TOUCHED_RGBA[1], b=BODY_PART_TOUCHED_RGBA[2], a=0.9
+)
 _FORCE: Final = Color(r=1.0, g=0.9, b=0.0, a=1.0)
 
 
@@ -61,7 +63,7 @@ def human_scene(truth: SimHumanTruth, frame_id: str) -> SceneUpdate:
     """The body part's entity at this truth, in frame_id (the robot's base)."""
     stamp = _stamp(truth.time)
     position = np.asarray(truth.position, dtype=np.float64)
-    if position[2] < _PARKED_BELOW_M:
+    if not truth.present:
         deletion = SceneEntityDeletion(
             timestamp=stamp, type=SceneEntityDeletionType.MatchingId, id=ENTITY_ID
         )

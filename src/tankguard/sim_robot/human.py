@@ -35,7 +35,7 @@ from typing import Final
 
 import numpy as np
 
-from tankguard.protocol.body_regions import BodyRegion, RegionModel, region_model
+from tankguard.protocol.body_regions import BODY_PART_RGBA, BodyRegion, RegionModel, region_model
 from tankguard.protocol.messages import SimHumanTruth
 from tankguard.protocol.robot import CONTROL_PERIOD_NS, Vector
 from tankguard.protocol.validation import boolean, floats, number, reraised
@@ -62,7 +62,6 @@ _PARKED: Final = (0.0, 0.0, -10.0)  # [m] out of every reach until the part appe
 _ANCHOR: Final = "human_anchor"
 _MASS: Final = "human_mass"
 _PAD: Final = "human_pad"
-_RGBA: Final = (0.95, 0.75, 0.6, 1.0)
 
 
 @dataclass(frozen=True, slots=True)
@@ -177,7 +176,7 @@ def add_human(spec: MjSpec, human: HumanContact) -> None:
     geom.solimp = list(_PAD_SOLIMP)
     geom.contype = HUMAN_CONTYPE
     geom.conaffinity = HUMAN_CONAFFINITY
-    geom.rgba = list(_RGBA)
+    geom.rgba = list(BODY_PART_RGBA)
 
 
 def resolve_human(model: MjModel, human: HumanContact) -> HumanIds:
@@ -205,6 +204,7 @@ class HumanDriver:
         self._ids = ids
         self._axis: Vector = np.array(human.direction)
         self._appear_ns = round(human.appear_s * 1e9)
+        self._present = False  # placed in the scene by the last before_step
         self._arrive_ns = round(human.arrive_s * 1e9)
         self._released = human.constrained  # a clamped part is never driven
         self._onset = -1
@@ -223,7 +223,8 @@ class HumanDriver:
         now = seq * CONTROL_PERIOD_NS
         data = self._data
         ids = self._ids
-        data.mocap_pos[ids.mocap] = self._human.position if now >= self._appear_ns else _PARKED
+        self._present = now >= self._appear_ns
+        data.mocap_pos[ids.mocap] = self._human.position if self._present else _PARKED
         if self._released or ids.mass_qpos is None or ids.mass_dof is None:
             return
         # Entering: prescribed along the axis, arriving at position at arrive_s, then standing.
@@ -260,6 +261,7 @@ class HumanDriver:
         return SimHumanTruth(
             seq=seq,
             time=time,
+            present=self._present,
             position=data.xpos[ids.pad_body].copy(),
             radius=HUMAN_PAD_RADIUS,
             in_contact=touching,

@@ -24,6 +24,7 @@ from PIL import Image, ImageDraw
 
 from tankguard.analysis.run_data import RunData, read_run, row_at
 from tankguard.control.task_schema import Task
+from tankguard.protocol.body_regions import BODY_PART_RGBA, BODY_PART_TOUCHED_RGBA
 from tankguard.protocol.json_record import JsonRecord
 from tankguard.protocol.robot import NUM_JOINTS
 from tankguard.sim_robot.mujoco_bindings import MjData, MjModel, MjvScene, mujoco
@@ -39,9 +40,6 @@ _DISTANCE: Final = 1.9  # [m]
 _AZIMUTH: Final = 205.0  # [deg]
 _ELEVATION: Final = -18.0  # [deg]
 _WHITE: Final = (255, 255, 255)
-_SKIN: Final = (0.95, 0.75, 0.6, 1.0)
-_TOUCHED: Final = (0.9, 0.1, 0.1, 1.0)
-_PARKED_BELOW_M: Final = -1.0  # [m] a pad this far below the base is not in the scene yet
 
 
 class VideoError(WorkflowError):
@@ -137,10 +135,10 @@ def draw_human(run: RunData, seq: int, scene: MjvScene) -> None:
     if not len(run.human) or scene.ngeom >= scene.maxgeom:
         return
     h = int(row_at(run.human["seq"], seq))
-    position = run.human["position"][h].astype(np.float64)
-    if position[2] < _PARKED_BELOW_M:
+    if not run.human["present"][h]:
         return
-    rgba = _TOUCHED if bool(run.human["in_contact"][h]) else _SKIN
+    position = run.human["position"][h].astype(np.float64)
+    rgba = BODY_PART_TOUCHED_RGBA if bool(run.human["in_contact"][h]) else BODY_PART_RGBA
     radius = float(run.human["radius"][h])
     mujoco.mjv_initGeom(
         scene.geoms[scene.ngeom],

@@ -2,6 +2,7 @@
 # never reads it.
 uint64 seq                  # the RobotState tick it belongs to
 int64 time                  # [ns]
+bool present                # the body part has entered the scene (before: parked out of reach)
 float64[3] position         # [m] the body part's contact pad's centre, base frame
 float64 radius              # [m] the pad's (a sphere)
 bool in_contact             # anything (robot or held object) touches the body part
