@@ -388,6 +388,11 @@ def _up(args: argparse.Namespace) -> int:
     return launcher.main(config)
 
 
+def _add_view_port(p: argparse.ArgumentParser, help_text: str) -> None:
+    """--view [PORT]: Foxglove's view, on 8765 when no port is given."""
+    p.add_argument("--view", type=int, nargs="?", const=8765, metavar="PORT", help=help_text)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
     parser = _ExactParser(prog="tankguard", description=__doc__.splitlines()[0])
@@ -455,13 +460,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--rate", type=float, default=1.0, help="speed-up (1: real time, 0: no wait)")
     p.add_argument("--as-fast-as-possible", action="store_true", help="no waiting (as --rate 0)")
     p.add_argument("--await", dest="await_", help="services to wait for, comma-separated")
-    p.add_argument(
-        "--view",
-        type=int,
-        nargs="?",
-        const=8765,
-        metavar="PORT",
-        help="into Foxglove's view on this port (default 8765) instead, scrubbed from its bar",
+    _add_view_port(
+        p, "into Foxglove's view on this port (default 8765) instead, scrubbed from its bar"
     )
     p.add_argument("--plan", type=Path, help="with --view: overlay this plan")
     p.add_argument("--task", type=Path, help="with --view: the plan's task file")
@@ -515,14 +515,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--secure", type=Path, metavar="DIR", help="every service in the secure profile (mTLS)"
     )
-    p.add_argument(
-        "--view",
-        type=int,
-        nargs="?",
-        const=8765,
-        metavar="PORT",
-        help="also Foxglove's live view (tankguard view) on this port (default 8765)",
-    )
+    _add_view_port(p, "also Foxglove's live view (tankguard view) on this port (default 8765)")
     p.add_argument(
         "--serve-fci",
         action="store_true",

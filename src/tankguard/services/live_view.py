@@ -37,6 +37,7 @@ from foxglove.messages import (
     Timestamp,
     Vector3,
 )
+from foxglove.websocket import Capability, ServerListener, WebSocketServer
 
 from tankguard.control.laws import LawFiles
 from tankguard.control.plan import Plan
@@ -85,6 +86,7 @@ __all__ = [
     "plan_topic",
     "resolve_asset",
     "safety_log",
+    "start_view_server",
     "transforms_topic",
     "urdf_uri",
 ]
@@ -349,17 +351,34 @@ class FoxgloveSink:
         return False
 
 
-def main(config: ViewConfig) -> int:
-    """Serve the live view until SIGINT/SIGTERM."""
-    overlaid = config.overlaid_plan()  # before listening: a missing plan is told at once
+def start_view_server(
+    config: ViewConfig,
+    name: str,
+    *,
+    capabilities: list[Capability] | None = None,
+    server_listener: ServerListener | None = None,
+    playback_time_range: tuple[int, int] | None = None,
+) -> tuple[foxglove.Context, WebSocketServer]:
+    """A context and its WebSocket server on config's host and port, serving the robot's
+    description as assets: the live view's, and a recording's (services.view_playback)."""
     context = foxglove.Context()
     server = foxglove.start_server(
-        name=f"tankguard {config.robot_name}",
+        name=name,
         host=config.host,
         port=config.port,
         context=context,
         asset_handler=resolve_asset,
+        capabilities=capabilities,
+        server_listener=server_listener,
+        playback_time_range=playback_time_range,
     )
+    return context, server
+
+
+def main(config: ViewConfig) -> int:
+    """Serve the live view until SIGINT/SIGTERM."""
+    overlaid = config.overlaid_plan()  # before listening: a missing plan is told at once
+    context, server = start_view_server(config, f"tankguard {config.robot_name}")
     overlay = "" if overlaid is None else f"; the plan of task {overlaid[1].name!r} overlaid"
     print(
         f"{SERVICE}: Foxglove's WebSocket on ws://{config.host}:{server.port} "

@@ -20,7 +20,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Final
 
-import foxglove
 from foxglove.websocket import (
     Capability,
     PlaybackCommand,
@@ -33,7 +32,7 @@ from foxglove.websocket import (
 
 from tankguard.recording import RecordedMessage, read_messages, recording_time_range
 from tankguard.services.errors import ServiceConfigError
-from tankguard.services.live_view import FoxgloveSink, ViewConfig, resolve_asset, urdf_uri
+from tankguard.services.live_view import FoxgloveSink, ViewConfig, start_view_server, urdf_uri
 
 __all__ = ["Playback", "PlaybackConfig", "main", "serve_recording"]
 
@@ -160,13 +159,9 @@ def serve_recording(config: PlaybackConfig) -> int:
     overlaid = view.overlaid_plan()
     start_ns, end_ns = recording_time_range(config.recording)
     player = Playback(config.recording, start_ns, end_ns, config.speed)
-    context = foxglove.Context()
-    server = foxglove.start_server(
-        name=f"tankguard {view.robot_name}: {config.recording.name}",
-        host=view.host,
-        port=view.port,
-        context=context,
-        asset_handler=resolve_asset,
+    context, server = start_view_server(
+        view,
+        f"tankguard {view.robot_name}: {config.recording.name}",
         capabilities=[Capability.Time],
         server_listener=player,
         playback_time_range=(start_ns, end_ns),
