@@ -8,7 +8,6 @@ import asyncio
 import itertools
 import json
 import re
-import socket
 import struct
 import subprocess
 import time
@@ -18,7 +17,6 @@ from typing import Any
 
 import numpy as np
 import pytest
-import websockets
 from foxglove.messages import LogLevel
 
 from tankguard.control.plan import save_plan
@@ -40,20 +38,14 @@ from tankguard.services.live_view import (
 from tankguard.services.plan_overlay import OVERLAY_SCHEMA
 from tankguard.sim_robot.config import SimConfig
 from tankguard.sim_robot.human import HumanContact
+from tests.support.foxglove_client import SUBPROTOCOL, connect, free_port
 from tests.support.plans import synthetic_plan
 from tests.support.stack import stop, tankguard_command
 
-_SUBPROTOCOL = "foxglove.sdk.v1"
 _WINDOW_S = 2.0  # how long the client listens once subscribed
 _RATE_HZ = 50.0
 _STATE_TOPIC = "tankguard/panda/state"
 _MESH = "robots/panda_description/meshes/collision/link0.stl"
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 @dataclass
@@ -69,15 +61,9 @@ class Seen:
 async def _watch(port: int, expected_topics: set[str], assets: list[str]) -> Seen:
     seen = Seen()
     deadline = time.monotonic() + 90.0  # the stack's start: MuJoCo, pinocchio, the plan's model
-    while True:
-        try:
-            ws = await websockets.connect(f"ws://127.0.0.1:{port}", subprotocols=[_SUBPROTOCOL])
-            break
-        except OSError:
-            assert time.monotonic() < deadline, "the view never listened"
-            await asyncio.sleep(0.1)
+    ws = await connect(port, 90.0)
     async with ws:
-        assert ws.subprotocol == _SUBPROTOCOL
+        assert ws.subprotocol == SUBPROTOCOL
         listening_until: float | None = None
         while listening_until is None or time.monotonic() < listening_until:
             assert time.monotonic() < deadline, f"advertised only {seen.channels}"
@@ -111,7 +97,7 @@ async def _watch(port: int, expected_topics: set[str], assets: list[str]) -> See
 
 @pytest.mark.slow
 def test_a_foxglove_client_sees_the_running_stack_live(tmp_path: Path) -> None:
-    port = _free_port()
+    port = free_port()
     command = tankguard_command(
         "up", "--ticks", "60000", "--view", str(port), "-o", str(tmp_path / "run.mcap"),
         "--config", str(_monitored_plan(tmp_path)),

@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import asyncio
 import json
-import socket
 import struct
 import subprocess
 import time
@@ -24,10 +23,10 @@ from tankguard.protocol.robot import Q_START
 from tankguard.services.live_view import plan_topic
 from tankguard.sim_robot.config import SimConfig
 from tankguard.workflows.batch import run_in_process
+from tests.support.foxglove_client import connect, free_port
 from tests.support.plans import synthetic_plan
 from tests.support.stack import stop, tankguard_command
 
-_SUBPROTOCOL = "foxglove.sdk.v1"
 _STATE_TOPIC = "tankguard/panda/state"
 _TICKS = 3000  # a 3 s recording
 _PLAY, _PAUSE = 0, 1  # PlaybackCommand
@@ -104,21 +103,8 @@ def recording(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
     return directory / "run.mcap", directory / "plan.npz"
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
 async def _scrub(port: int) -> Client:
-    deadline = time.monotonic() + 60.0
-    while True:
-        try:
-            ws = await websockets.connect(f"ws://127.0.0.1:{port}", subprotocols=[_SUBPROTOCOL])
-            break
-        except OSError:
-            assert time.monotonic() < deadline, "the view never listened"
-            await asyncio.sleep(0.1)
+    ws = await connect(port, 60.0)
     async with ws:
         client = Client(ws)
         await client.pump(1.0)  # playing from the start, at real time
@@ -141,7 +127,7 @@ async def _scrub(port: int) -> Client:
 @pytest.mark.slow
 def test_a_recording_is_scrubbed_from_foxglove(recording: tuple[Path, Path]) -> None:
     path, plan = recording
-    port = _free_port()
+    port = free_port()
     command = tankguard_command("replay", str(path), "--view", str(port), "--plan", str(plan))
     view = subprocess.Popen(command, stderr=subprocess.PIPE, text=True)
     try:
