@@ -6,7 +6,7 @@ the tanks, their smallest margin to a bound."""
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Final
+from typing import Final, NamedTuple
 
 import matplotlib.pyplot as plt
 from matplotlib.figure import Figure
@@ -18,20 +18,14 @@ __all__ = ["IterationSeries", "iteration_figure"]
 _GOAL_MM: Final = 0.6  # [mm] the plan's own phase-end tolerance, the learning's aim
 
 
-class IterationSeries:
+class IterationSeries(NamedTuple):
     """The figures of the iterations, in order: phase_end_errors_mm (per phase, per
     iteration) [mm], feedback_rms_nm [N m] (None: a run that could not teach),
     min_tank_margin_j [J] (None: no bounds)."""
 
-    def __init__(
-        self,
-        phase_end_errors_mm: Sequence[Sequence[float]],
-        feedback_rms_nm: Sequence[float | None],
-        min_tank_margin_j: Sequence[float | None],
-    ) -> None:
-        self.phase_end_errors_mm = phase_end_errors_mm
-        self.feedback_rms_nm = feedback_rms_nm
-        self.min_tank_margin_j = min_tank_margin_j
+    phase_end_errors_mm: Sequence[Sequence[float]]
+    feedback_rms_nm: Sequence[float | None]
+    min_tank_margin_j: Sequence[float | None]
 
 
 def iteration_figure(series: IterationSeries) -> Figure:

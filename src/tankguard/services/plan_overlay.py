@@ -18,7 +18,7 @@ late. At each state it shows, the overlay gives:
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Final, TypedDict
+from typing import Final, NamedTuple, TypedDict
 
 import numpy as np
 
@@ -89,12 +89,11 @@ class PlanOverlaySample(TypedDict):
     tau_reaction: list[float]
 
 
-class OverlayFrames:
+class OverlayFrames(NamedTuple):
     """Where the plan has its TCP and its virtual frame, 4x4 in the base frame [m]."""
 
-    def __init__(self, tcp_plan: Vector, virtual: Vector) -> None:
-        self.tcp_plan = tcp_plan
-        self.virtual = virtual
+    tcp_plan: Vector
+    virtual: Vector
 
 
 class PlanOverlay:
